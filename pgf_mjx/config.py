@@ -1,0 +1,90 @@
+"""Typed configuration of the simulator. Every number of SPEC.md lives here with its default."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Any
+
+
+@dataclasses.dataclass(frozen=True)
+class EnvConfig:
+    """Static configuration of one `PursuitEnv` (changing it means recompiling the step).
+
+    Runtime parameters that the curriculum changes (R_fov, evader speed) live in `EnvParams`
+    inside the state instead.
+    """
+
+    # arena
+    arena_size: float = 10.0  # 10 (fixed training layout), 15 or 20 (dense random layouts)
+    layout_set: str = "train"  # "train": the fixed 10x10 map; "eval": seeds EVAL_SEED_OFFSET+i; "dev": seeds i
+    n_layouts: int = 1  # layouts in the bank (ignored for "train")
+    max_obstacles: int | None = None  # obstacle slots; None: the most any layout of the bank has
+    n_spawn_configs: int = 64  # precomputed valid spawn configurations per layout
+    # team
+    n_pursuers: int = 3
+    # time
+    control_dt: float = 0.2
+    n_substeps: int = 4
+    max_steps: int = 512
+    # action model (SPEC: a = [dtheta, dv])
+    max_turn: float = 0.6  # rad per control step
+    max_accel: float = 0.4  # m/s per control step
+    pursuer_v_max: float = 1.2
+    # collisions
+    head_on_damping: float = 0.2  # speed factor after a head-on impact with static geometry
+    glancing_damping: float = 0.9  # speed factor after a glancing impact
+    head_on_angle: float = math.pi / 4  # impact is head-on when heading is within this of the surface normal
+    repulsion_radius: float = 0.6
+    repulsion_accel: float = 4.0  # m/s^2 at zero distance, falling linearly to 0 at repulsion_radius
+    # sensing
+    lidar_range: float = 10.0
+    fov_half_angle: float = math.pi  # target-detection sector half-angle; pi = all around
+    # task
+    capture_radius: float = 0.8
+    # default runtime parameters (see EnvParams)
+    r_fov: float = 2.0
+    evader_v_max: float = 1.3
+    # evader (scripted; frozen once the simulator core lands, see pgf_mjx/evader.py)
+    evader_perception_range: float = 4.0
+    # MJX collision limits (custom numerics); None leaves MJX's defaults (every pair, every contact)
+    max_contact_points: int | None = None
+    max_geom_pairs: int | None = None
+
+    def __post_init__(self):
+        if self.layout_set not in ("train", "eval", "dev"):
+            raise ValueError(f"layout_set must be 'train', 'eval' or 'dev', got {self.layout_set!r}")
+        if self.layout_set == "train" and self.arena_size != 10.0:
+            raise ValueError(
+                f"the fixed training layout is 10x10; for arena_size={self.arena_size} "
+                "use layout_set='eval' (or 'dev')"
+            )
+        if self.n_pursuers < 1:
+            raise ValueError(f"n_pursuers must be >= 1, got {self.n_pursuers}")
+        if self.n_substeps < 1 or self.control_dt <= 0:
+            raise ValueError("n_substeps must be >= 1 and control_dt > 0")
+        if self.n_layouts < 1:
+            raise ValueError(f"n_layouts must be >= 1, got {self.n_layouts}")
+        if not 0 < self.fov_half_angle <= math.pi:
+            raise ValueError(f"fov_half_angle must be in (0, pi], got {self.fov_half_angle}")
+
+    @property
+    def physics_dt(self) -> float:
+        return self.control_dt / self.n_substeps
+
+    def replace(self, **overrides: Any) -> "EnvConfig":
+        """Returns a copy with `overrides`; unknown keys raise with the list of valid ones."""
+        return dataclasses.replace(self, **_checked(type(self), overrides))
+
+
+def _checked(cls: type, overrides: dict[str, Any]) -> dict[str, Any]:
+    names = {f.name for f in dataclasses.fields(cls)}
+    unknown = sorted(set(overrides) - names)
+    if unknown:
+        raise ValueError(f"unknown {cls.__name__} keys {unknown}; valid keys: {sorted(names)}")
+    return overrides
+
+
+def make_config(**overrides: Any) -> EnvConfig:
+    """`EnvConfig` with overrides; unknown keys fail loudly."""
+    return EnvConfig(**_checked(EnvConfig, overrides))

@@ -1,0 +1,267 @@
+"""The pursuit-evasion environment: pure, unbatched `reset(key)` / `step(state, action)` over MJX.
+
+One `PursuitEnv` holds one compiled arena model (one arena size, `max_obstacles` padded slots) and a
+bank of layouts. `reset` picks a layout index and a precomputed valid spawn configuration from the
+bank, so one compiled step serves every layout of the size; under `vmap` the per-environment
+obstacle fields make a batched `mjx.Model`. Agents are the leading axis of every per-robot array:
+pursuers 0..N-1, then the evader at index N (`State.pose`, `State.speed`); pursuer-only arrays
+(`action`, `Sensors`) have N rows.
+
+Episodes end on capture (any pursuer within `capture_radius` of the evader: `terminated`) or after
+`max_steps` control steps (`truncated`, so learners can bootstrap).
+"""
+
+from __future__ import annotations
+
+import math
+
+import jax
+import jax.numpy as jp
+import mujoco
+import numpy as np
+from flax import struct
+from jaxtyping import Array, Bool, Float, Int
+from mujoco import mjx
+
+from pgf_mjx import arena, evader, layout, lidar, physics
+from pgf_mjx.config import EnvConfig
+
+
+@struct.dataclass
+class EnvParams:
+    """Runtime parameters: the curriculum changes them without recompiling the step."""
+
+    r_fov: Float[Array, ""]  # target-detection radius (m)
+    evader_v_max: Float[Array, ""]  # evader top speed (m/s)
+
+
+@struct.dataclass
+class Sensors:
+    """What the robots sense at the current state (cast once per control step)."""
+
+    wall_lidar: Float[Array, "n 8"]  # static geometry only, metres
+    mate_lidar: Float[Array, "n 8"]  # teammates only (occluded by obstacles), metres
+    target_visible: Bool[Array, " n"]  # evader inside this pursuer's FOV, in line of sight
+    evader_sees: Bool[Array, " n"]  # the evader perceives this pursuer
+    evader_clearance: Float[Array, " k"]  # evader's static rays along its candidate headings
+
+
+@struct.dataclass
+class Metrics:
+    captured: Bool[Array, ""]  # capture happened on this step
+    steps: Int[Array, ""]  # control steps taken in the episode so far
+    collisions: Int[Array, " n"]  # per pursuer: hit static geometry or a robot on this step
+    episode_collisions: Int[Array, ""]  # team collisions so far in the episode
+
+
+@struct.dataclass
+class State:
+    data: mjx.Data
+    pose: Float[Array, "r 3"]  # [x, y, theta] per robot, r = n_pursuers + 1 (evader last)
+    speed: Float[Array, " r"]  # forward speed per robot (the v of SPEC's state [x, y, theta, v])
+    layout: Int[Array, ""]  # index into the env's layout bank
+    params: EnvParams
+    sensors: Sensors
+    metrics: Metrics
+    step: Int[Array, ""]
+    terminated: Bool[Array, ""]  # captured
+    truncated: Bool[Array, ""]  # time limit, not captured
+    key: jax.Array  # drives the evader's wander noise (and auto-reset)
+
+    @property
+    def done(self) -> Bool[Array, ""]:
+        return self.terminated | self.truncated
+
+
+def _make_layouts(cfg: EnvConfig) -> list[layout.Layout]:
+    if cfg.layout_set == "train":
+        return [layout.training_layout()]
+    spec = layout.dense_spec(cfg.arena_size)
+    if cfg.layout_set == "eval":
+        return layout.eval_layouts(cfg.arena_size, cfg.n_layouts)
+    return [layout.generate_layout(spec, seed) for seed in range(cfg.n_layouts)]
+
+
+class PursuitEnv:
+    """Search-and-capture in one arena size; see the module docstring.
+
+    Args:
+      cfg: static configuration.
+      layouts: layouts to use instead of the ones `cfg.layout_set` names (all of `cfg.arena_size`).
+    """
+
+    def __init__(self, cfg: EnvConfig = EnvConfig(), layouts: list[layout.Layout] | None = None):
+        self.cfg = cfg
+        layouts = _make_layouts(cfg) if layouts is None else layouts
+        self.bank = layout.make_bank(
+            layouts, cfg.n_pursuers, n_configs=cfg.n_spawn_configs, max_obstacles=cfg.max_obstacles
+        )
+        if abs(self.bank.arena_size - cfg.arena_size) > 1e-9:
+            raise ValueError(f"layouts are {self.bank.arena_size} m arenas but cfg.arena_size={cfg.arena_size}")
+        n_slots = max(self.bank.max_obstacles, 1)
+        self.spec = arena.build_spec(
+            cfg.arena_size, cfg.n_pursuers, n_slots, None, timestep=cfg.physics_dt,
+            max_contact_points=cfg.max_contact_points, max_geom_pairs=cfg.max_geom_pairs,
+        )
+        self.mj_model = self.spec.compile()
+        self.ids = arena.arena_ids(self.mj_model, cfg.n_pursuers, n_slots)
+        # rangefinders stay in the MJCF for MuJoCo C and the viewer; the env casts its rays once per
+        # control step instead of at every substep
+        mj_sim = self.spec.compile()
+        mj_sim.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_SENSOR
+        self.mjx_model = mjx.put_model(mj_sim)
+        self._data0 = mjx.make_data(self.mjx_model)
+        self._robot_qpos = jp.asarray(np.concatenate([self.ids.pursuer_qpos, self.ids.evader_qpos[None]]))
+        self._pursuer_geom = jp.asarray(self.ids.pursuer_geom)
+        self._obstacle_geom = jp.asarray(self.ids.obstacle_geom)
+        pad = n_slots - self.bank.max_obstacles
+        centers = np.pad(self.bank.centers, ((0, 0), (0, pad), (0, 0)), constant_values=layout.PARK_XY[0])
+        radii = np.pad(self.bank.radii, ((0, 0), (0, pad)), constant_values=layout.PARK_RADIUS)
+        self._centers = jp.asarray(centers, dtype=jp.float32)
+        self._radii = jp.asarray(radii, dtype=jp.float32)
+        self._active = jp.asarray(np.arange(n_slots)[None] < self.bank.n_obstacles[:, None])
+        self._spawns = jp.asarray(self.bank.spawns, dtype=jp.float32)
+        r = cfg.n_pursuers + 1
+        self._v_max = np.full((r,), cfg.pursuer_v_max, dtype=np.float32)
+        self.evader_cfg = evader.EvaderConfig(perception_range=cfg.evader_perception_range)
+
+    # -- sizes ---------------------------------------------------------------------------------
+    @property
+    def n_pursuers(self) -> int:
+        return self.cfg.n_pursuers
+
+    @property
+    def n_layouts(self) -> int:
+        return len(self.bank)
+
+    @property
+    def action_size(self) -> int:
+        return 2
+
+    def default_params(self) -> EnvParams:
+        return EnvParams(r_fov=jp.float32(self.cfg.r_fov), evader_v_max=jp.float32(self.cfg.evader_v_max))
+
+    # -- physics model of a layout -------------------------------------------------------------
+    def model(self, layout_index: jax.Array) -> mjx.Model:
+        """The MJX model with layout `layout_index`'s obstacles in the slots."""
+        return physics.layout_model(
+            self.mjx_model, self._obstacle_geom, self._centers[layout_index],
+            self._radii[layout_index], self._active[layout_index],
+        )
+
+    # -- API -----------------------------------------------------------------------------------
+    def reset(self, key: jax.Array, params: EnvParams | None = None) -> State:
+        """A new episode: random layout of the bank, random valid spawn, random headings."""
+        params = self.default_params() if params is None else params
+        k_layout, k_spawn, k_heading, k_state = jax.random.split(key, 4)
+        idx = jax.random.randint(k_layout, (), 0, self.n_layouts)
+        cfg_idx = jax.random.randint(k_spawn, (), 0, self._spawns.shape[1])
+        xy = self._spawns[idx, cfg_idx]
+        r = xy.shape[0]
+        heading = jax.random.uniform(k_heading, (r,), minval=-math.pi, maxval=math.pi)
+        pose = jp.concatenate([xy, heading[:, None]], axis=-1)
+        m = self.model(idx)
+        d = physics.set_robots(self._data0, self._robot_qpos, pose, jp.zeros((r, 2)), jp.zeros((r, 2)))
+        d = mjx.kinematics(m, d)
+        n = self.n_pursuers
+        sensors = self._sense(m, d, pose, params)
+        metrics = Metrics(
+            captured=jp.bool_(False), steps=jp.int32(0), collisions=jp.zeros((n,), jp.int32),
+            episode_collisions=jp.int32(0),
+        )
+        return State(
+            data=d, pose=pose, speed=jp.zeros((r,)), layout=idx, params=params, sensors=sensors,
+            metrics=metrics, step=jp.int32(0), terminated=jp.bool_(False), truncated=jp.bool_(False),
+            key=k_state,
+        )
+
+    def step(self, state: State, action: Float[Array, "n 2"]) -> State:
+        """Advances one 0.2 s control step. `action` is [dtheta, dv] per pursuer (clipped to limits)."""
+        cfg = self.cfg
+        n = self.n_pursuers
+        if action.shape != (n, 2):
+            raise ValueError(f"action must have shape ({n}, 2) = (n_pursuers, [dtheta, dv]), got {action.shape}")
+        key, k_evader = jax.random.split(state.key)
+        a_evader = evader.evader_action(
+            k_evader, state.pose[n], state.speed[n], state.params.evader_v_max, state.pose[:n, :2],
+            state.sensors.evader_sees, state.sensors.evader_clearance, layout.ROBOT_RADIUS,
+            cfg.max_turn, cfg.max_accel, self.evader_cfg,
+        )
+        actions = jp.concatenate([action, a_evader[None]], axis=0)
+        v_max = jp.asarray(self._v_max).at[n].set(state.params.evader_v_max)
+        heading, speed = physics.drive(
+            state.pose[:, 2], state.speed, actions, v_max, cfg.max_turn, cfg.max_accel
+        )
+        velocity = speed[:, None] * jp.stack([jp.cos(heading), jp.sin(heading)], axis=-1)
+        mass = self.mj_model.body_mass[np.concatenate([self.ids.pursuer_body, [self.ids.evader_body]])]
+        force = jp.asarray(mass)[:, None] * physics.repulsion(
+            state.pose[:, :2], cfg.repulsion_radius, cfg.repulsion_accel
+        )
+        pose = jp.concatenate([state.pose[:, :2], heading[:, None]], axis=-1)
+        m = self.model(state.layout)
+        d = physics.set_robots(state.data, self._robot_qpos, pose, velocity, force)
+        d = physics.integrate(m, d, cfg.n_substeps)
+        d = mjx.kinematics(m, d)
+        pose, _ = physics.read_robots(d, self._robot_qpos)
+
+        gap, normal = physics.static_clearance(
+            pose[:, :2], self._centers[state.layout], self._radii[state.layout], cfg.arena_size,
+            layout.ROBOT_RADIUS,
+        )
+        factor, hit_static = physics.impact_factor(
+            pose[:, 2], gap, normal, arena.CONTACT_MARGIN + 0.01, cfg.head_on_angle,
+            cfg.head_on_damping, cfg.glancing_damping,
+        )
+        speed = speed * factor
+        robot_dist = jp.linalg.norm(pose[:, None, :2] - pose[None, :, :2], axis=-1)
+        touching = robot_dist < 2 * layout.ROBOT_RADIUS + arena.CONTACT_MARGIN + 0.01
+        hit_robot = jp.any(touching & ~jp.eye(n + 1, dtype=bool), axis=1)
+        collisions = (hit_static | hit_robot)[:n].astype(jp.int32)
+
+        sensors = self._sense(m, d, pose, state.params)
+        dist_to_evader = jp.linalg.norm(pose[:n, :2] - pose[n, :2], axis=-1)
+        captured = jp.any(dist_to_evader < cfg.capture_radius)
+        step = state.step + 1
+        # step 0 is a fresh episode: the auto-reset wrapper leaves the last episode's metrics there
+        before = jp.where(state.step == 0, 0, state.metrics.episode_collisions)
+        metrics = Metrics(
+            captured=captured, steps=step, collisions=collisions,
+            episode_collisions=before + jp.sum(collisions),
+        )
+        return state.replace(
+            data=d, pose=pose, speed=speed, sensors=sensors, metrics=metrics, step=step,
+            terminated=captured, truncated=(step >= cfg.max_steps) & ~captured, key=key,
+        )
+
+    # -- sensing -------------------------------------------------------------------------------
+    def _sense(self, m: mjx.Model, d: mjx.Data, pose: jax.Array, params: EnvParams) -> Sensors:
+        cfg = self.cfg
+        n = self.n_pursuers
+        xy, heading = pose[:, :2], pose[:, 2]
+        wall = lidar.wall_lidar(m, d, xy[:n], heading[:n], cfg.lidar_range)
+        mate = lidar.teammate_lidar(
+            m, d, xy[:n], heading[:n], self._pursuer_geom, layout.ROBOT_RADIUS, cfg.lidar_range
+        )
+        evader_xy = jp.broadcast_to(xy[n], (n, 2))
+        los = lidar.line_of_sight(m, d, xy[:n], evader_xy)
+        rel = xy[n] - xy[:n]
+        dist = jp.linalg.norm(rel, axis=-1)
+        bearing = jp.arctan2(rel[:, 1], rel[:, 0]) - heading[:n]
+        in_sector = jp.cos(bearing) >= math.cos(cfg.fov_half_angle) - 1e-6
+        target_visible = los & (dist < params.r_fov) & in_sector
+        evader_sees = los & (dist < cfg.evader_perception_range)
+        ang = evader.candidate_headings(heading[n])
+        vec = jp.stack([jp.cos(ang), jp.sin(ang), jp.zeros_like(ang)], axis=-1)
+        origin = jp.broadcast_to(jp.append(xy[n], arena.SENSOR_HEIGHT), vec.shape)
+        clear, _ = lidar.cast(m, d, origin, vec, arena.RAY_STATIC)
+        clear = jp.where(clear < 0, cfg.lidar_range, jp.minimum(clear, cfg.lidar_range))
+        return Sensors(
+            wall_lidar=wall, mate_lidar=mate, target_visible=target_visible, evader_sees=evader_sees,
+            evader_clearance=clear,
+        )
+
+    # -- physics-only floor (benchmarks) -------------------------------------------------------
+    def physics_step(self, state: State) -> State:
+        """The MJX substeps of one control step alone: no actions, sensors, evader or env logic."""
+        d = physics.integrate(self.model(state.layout), state.data, self.cfg.n_substeps)
+        return state.replace(data=d)

@@ -1,0 +1,56 @@
+"""The batching wrapper and the auto-reset wrapper (Brax's `VmapWrapper` / `AutoResetWrapper` pattern).
+
+Both keep the env's API: `reset(key)` and `step(state, action)`, now over a leading batch axis or
+with episodes restarting by themselves.
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jp
+
+from pgf_mjx.env import EnvParams, PursuitEnv, State
+
+
+class AutoResetWrapper:
+    """Replaces an episode's final state by a fresh `reset` (new layout, spawn and key).
+
+    As in Brax: the state returned by the step that ends an episode is already the first state of
+    the next one, but keeps that step's `terminated`, `truncated` and `metrics`, so a learner reads
+    the end of the episode and bootstraps on `truncated`. Runtime parameters carry over.
+    """
+
+    def __init__(self, env: PursuitEnv):
+        self.env = env
+
+    def reset(self, key: jax.Array, params: EnvParams | None = None) -> State:
+        return self.env.reset(key, params)
+
+    def step(self, state: State, action: jax.Array) -> State:
+        nxt = self.env.step(state, action)
+        key, k_reset = jax.random.split(nxt.key)
+        fresh = self.env.reset(k_reset, nxt.params).replace(
+            terminated=nxt.terminated, truncated=nxt.truncated, metrics=nxt.metrics
+        )
+        return jax.tree.map(lambda a, b: jp.where(nxt.done, a, b), fresh, nxt.replace(key=key))
+
+    def __getattr__(self, name):
+        return getattr(self.env, name)
+
+
+class VmapWrapper:
+    """Vectorises `reset` over a batch of keys and `step` over a batch of states and actions."""
+
+    def __init__(self, env):
+        self.env = env
+
+    def reset(self, keys: jax.Array, params: EnvParams | None = None) -> State:
+        if keys.ndim != 2:
+            raise ValueError(f"VmapWrapper.reset takes a batch of keys [B, 2], got shape {keys.shape}")
+        return jax.vmap(lambda k: self.env.reset(k, params))(keys)
+
+    def step(self, state: State, action: jax.Array) -> State:
+        return jax.vmap(self.env.step)(state, action)
+
+    def __getattr__(self, name):
+        return getattr(self.env, name)
