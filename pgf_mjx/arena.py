@@ -36,7 +36,7 @@ RAY_STATIC_AND_PURSUERS = (0, 0, 0, 1, 1, 0)
 
 SENSOR_HEIGHT = 0.15  # z of robot centres, lidar origins and the collision spheres
 OBSTACLE_HALF_HEIGHT = 0.5  # half-length of the capsule's straight part
-OBSTACLE_Z = 0.6  # straight part spans z in [0.1, 1.1], which contains SENSOR_HEIGHT
+OBSTACLE_Z = 0.3  # straight part spans z in [-0.2, 0.8], well around SENSOR_HEIGHT
 PARK_Z = -50.0
 PARK_RADIUS = 0.1
 WALL_THICKNESS = 0.2

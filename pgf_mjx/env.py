@@ -149,30 +149,57 @@ class PursuitEnv:
             self._radii[layout_index], self._active[layout_index],
         )
 
+    def host_model(self, layout_index: int) -> mujoco.MjModel:
+        """A MuJoCo C model of layout `layout_index` (obstacles and their visuals placed), e.g. to
+        compare with MuJoCo C, to render, or to open in the viewer. Sensors stay enabled."""
+        model = self.spec.compile()
+        centers, radii = arena.obstacle_slots(len(self.ids.obstacle_geom), self.bank.layout(int(layout_index)))
+        for collider, visual, c, r in zip(self.ids.obstacle_geom, self.ids.obstacle_visual, centers, radii):
+            model.geom_pos[collider] = c
+            model.geom_size[collider] = [r, arena.OBSTACLE_HALF_HEIGHT, 0.0]
+            model.geom_rbound[collider] = r + arena.OBSTACLE_HALF_HEIGHT
+            model.geom_pos[visual] = [c[0], c[1], c[2] - arena.OBSTACLE_Z + arena.OBSTACLE_HALF_HEIGHT]
+            model.geom_size[visual] = [r, arena.OBSTACLE_HALF_HEIGHT, 0.0]
+            model.geom_rbound[visual] = float(np.hypot(r, arena.OBSTACLE_HALF_HEIGHT))
+        return model
+
     # -- API -----------------------------------------------------------------------------------
     def reset(self, key: jax.Array, params: EnvParams | None = None) -> State:
         """A new episode: random layout of the bank, random valid spawn, random headings."""
-        params = self.default_params() if params is None else params
         k_layout, k_spawn, k_heading, k_state = jax.random.split(key, 4)
         idx = jax.random.randint(k_layout, (), 0, self.n_layouts)
         cfg_idx = jax.random.randint(k_spawn, (), 0, self._spawns.shape[1])
         xy = self._spawns[idx, cfg_idx]
-        r = xy.shape[0]
-        heading = jax.random.uniform(k_heading, (r,), minval=-math.pi, maxval=math.pi)
-        pose = jp.concatenate([xy, heading[:, None]], axis=-1)
+        heading = jax.random.uniform(k_heading, (xy.shape[0],), minval=-math.pi, maxval=math.pi)
+        return self.reset_to(idx, jp.concatenate([xy, heading[:, None]], axis=-1), k_state, params)
+
+    def reset_to(
+        self,
+        layout_index: jax.Array | int,
+        pose: Float[Array, "r 3"],
+        key: jax.Array | None = None,
+        params: EnvParams | None = None,
+    ) -> State:
+        """An episode that starts at given robot poses [x, y, theta] (pursuers, then the evader) in
+        layout `layout_index` of the bank, at rest. For scripted scenarios and tests."""
+        r = self.n_pursuers + 1
+        if pose.shape != (r, 3):
+            raise ValueError(f"pose must have shape ({r}, 3) = (n_pursuers + 1, [x, y, theta]), got {pose.shape}")
+        params = self.default_params() if params is None else params
+        key = jax.random.PRNGKey(0) if key is None else key
+        idx = jp.asarray(layout_index, dtype=jp.int32)
         m = self.model(idx)
         d = physics.set_robots(self._data0, self._robot_qpos, pose, jp.zeros((r, 2)), jp.zeros((r, 2)))
         d = mjx.kinematics(m, d)
         n = self.n_pursuers
-        sensors = self._sense(m, d, pose, params)
         metrics = Metrics(
             captured=jp.bool_(False), steps=jp.int32(0), collisions=jp.zeros((n,), jp.int32),
             episode_collisions=jp.int32(0),
         )
         return State(
-            data=d, pose=pose, speed=jp.zeros((r,)), layout=idx, params=params, sensors=sensors,
-            metrics=metrics, step=jp.int32(0), terminated=jp.bool_(False), truncated=jp.bool_(False),
-            key=k_state,
+            data=d, pose=pose, speed=jp.zeros((r,)), layout=idx, params=params,
+            sensors=self.sense(m, d, pose, params), metrics=metrics, step=jp.int32(0),
+            terminated=jp.bool_(False), truncated=jp.bool_(False), key=key,
         )
 
     def step(self, state: State, action: Float[Array, "n 2"]) -> State:
@@ -218,7 +245,7 @@ class PursuitEnv:
         hit_robot = jp.any(touching & ~jp.eye(n + 1, dtype=bool), axis=1)
         collisions = (hit_static | hit_robot)[:n].astype(jp.int32)
 
-        sensors = self._sense(m, d, pose, state.params)
+        sensors = self.sense(m, d, pose, state.params)
         dist_to_evader = jp.linalg.norm(pose[:n, :2] - pose[n, :2], axis=-1)
         captured = jp.any(dist_to_evader < cfg.capture_radius)
         step = state.step + 1
@@ -234,7 +261,8 @@ class PursuitEnv:
         )
 
     # -- sensing -------------------------------------------------------------------------------
-    def _sense(self, m: mjx.Model, d: mjx.Data, pose: jax.Array, params: EnvParams) -> Sensors:
+    def sense(self, m: mjx.Model, d: mjx.Data, pose: Float[Array, "r 3"], params: EnvParams) -> Sensors:
+        """All sensors at robot poses `pose` (MJX data `d` must hold them, kinematics done)."""
         cfg = self.cfg
         n = self.n_pursuers
         xy, heading = pose[:, :2], pose[:, 2]

@@ -1,0 +1,50 @@
+"""Shared, session-scoped compiled functions: MJX compilation takes tens of seconds on CPU.
+
+The XLA flag must be set before JAX is imported: without it `jit(vmap(mjx.step))` can hang on the
+2-core CPU (see the project's MJX notes).
+"""
+
+import os
+
+os.environ["XLA_FLAGS"] = (
+    os.environ.get("XLA_FLAGS", "") + " --xla_cpu_enable_concurrency_optimized_scheduler=false"
+).strip()
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import jax  # noqa: E402
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+
+from pgf_mjx import layout, wrappers  # noqa: E402
+from pgf_mjx.config import make_config  # noqa: E402
+from pgf_mjx.env import PursuitEnv  # noqa: E402
+
+
+class Compiled:
+    """An env with its jitted reset/step (unbatched and batched)."""
+
+    def __init__(self, env: PursuitEnv):
+        self.env = env
+        self.reset = jax.jit(env.reset)
+        self.step = jax.jit(env.step)
+        self.vreset = jax.jit(jax.vmap(env.reset))
+        self.vstep = jax.jit(jax.vmap(env.step))
+        auto = wrappers.AutoResetWrapper(env)
+        self.auto_step = jax.jit(jax.vmap(auto.step))
+
+
+@pytest.fixture(scope="session")
+def train_env() -> Compiled:
+    """The 10x10 training arena, 3 pursuers."""
+    return Compiled(PursuitEnv(make_config()))
+
+
+@pytest.fixture(scope="session")
+def dense_env() -> Compiled:
+    """A 20x20 arena with a bank of 4 evaluation layouts (36 obstacles each)."""
+    return Compiled(PursuitEnv(make_config(arena_size=20.0, layout_set="eval", n_layouts=4, n_spawn_configs=8)))
+
+
+@pytest.fixture(scope="session")
+def open_layout() -> layout.Layout:
+    return layout.Layout(10.0, np.zeros((0, 2)), np.zeros((0,)), seed=None)
