@@ -32,6 +32,7 @@ GROUP_PURSUER = 4
 GROUP_EVADER = 5
 # geomgroup masks for mjx.ray / mujoco.mj_ray (one flag per group 0..5)
 RAY_STATIC = (0, 0, 0, 1, 0, 0)
+RAY_PURSUERS = (0, 0, 0, 0, 1, 0)
 RAY_STATIC_AND_PURSUERS = (0, 0, 0, 1, 1, 0)
 
 SENSOR_HEIGHT = 0.15  # z of robot centres, lidar origins and the collision spheres

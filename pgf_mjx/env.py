@@ -166,12 +166,7 @@ class PursuitEnv:
     # -- API -----------------------------------------------------------------------------------
     def reset(self, key: jax.Array, params: EnvParams | None = None) -> State:
         """A new episode: random layout of the bank, random valid spawn, random headings."""
-        k_layout, k_spawn, k_heading, k_state = jax.random.split(key, 4)
-        idx = jax.random.randint(k_layout, (), 0, self.n_layouts)
-        cfg_idx = jax.random.randint(k_spawn, (), 0, self._spawns.shape[1])
-        xy = self._spawns[idx, cfg_idx]
-        heading = jax.random.uniform(k_heading, (xy.shape[0],), minval=-math.pi, maxval=math.pi)
-        return self.reset_to(idx, jp.concatenate([xy, heading[:, None]], axis=-1), k_state, params)
+        return self.observe(self.spawn(key, self.default_params() if params is None else params))
 
     def reset_to(
         self,
@@ -187,23 +182,47 @@ class PursuitEnv:
             raise ValueError(f"pose must have shape ({r}, 3) = (n_pursuers + 1, [x, y, theta]), got {pose.shape}")
         params = self.default_params() if params is None else params
         key = jax.random.PRNGKey(0) if key is None else key
-        idx = jp.asarray(layout_index, dtype=jp.int32)
-        m = self.model(idx)
-        d = physics.set_robots(self._data0, self._robot_qpos, pose, jp.zeros((r, 2)), jp.zeros((r, 2)))
-        d = mjx.kinematics(m, d)
+        return self.observe(self._start(jp.asarray(layout_index, dtype=jp.int32), pose, key, params))
+
+    def step(self, state: State, action: Float[Array, "n 2"]) -> State:
+        """Advances one 0.2 s control step. `action` is [dtheta, dv] per pursuer (clipped to limits)."""
+        return self.observe(self.advance(state, action))
+
+    # -- the pieces of reset and step (the auto-reset wrapper recombines them) -----------------
+    def spawn(self, key: jax.Array, params: EnvParams) -> State:
+        """A fresh episode's state before sensing: random layout, spawn configuration and headings."""
+        k_layout, k_spawn, k_heading, k_state = jax.random.split(key, 4)
+        idx = jax.random.randint(k_layout, (), 0, self.n_layouts)
+        cfg_idx = jax.random.randint(k_spawn, (), 0, self._spawns.shape[1])
+        xy = self._spawns[idx, cfg_idx]
+        heading = jax.random.uniform(k_heading, (xy.shape[0],), minval=-math.pi, maxval=math.pi)
+        return self._start(idx, jp.concatenate([xy, heading[:, None]], axis=-1), k_state, params)
+
+    def _start(self, idx: jax.Array, pose: jax.Array, key: jax.Array, params: EnvParams) -> State:
+        r = self.n_pursuers + 1
         n = self.n_pursuers
+        d = physics.set_robots(self._data0, self._robot_qpos, pose, jp.zeros((r, 2)), jp.zeros((r, 2)))
         metrics = Metrics(
             captured=jp.bool_(False), steps=jp.int32(0), collisions=jp.zeros((n,), jp.int32),
             episode_collisions=jp.int32(0),
         )
         return State(
             data=d, pose=pose, speed=jp.zeros((r,)), layout=idx, params=params,
-            sensors=self.sense(m, d, pose, params), metrics=metrics, step=jp.int32(0),
+            sensors=self._no_sensors(), metrics=metrics, step=jp.int32(0),
             terminated=jp.bool_(False), truncated=jp.bool_(False), key=key,
         )
 
-    def step(self, state: State, action: Float[Array, "n 2"]) -> State:
-        """Advances one 0.2 s control step. `action` is [dtheta, dv] per pursuer (clipped to limits)."""
+    def _no_sensors(self) -> Sensors:
+        n = self.n_pursuers
+        return Sensors(
+            wall_lidar=jp.zeros((n, arena.N_LIDAR)), mate_lidar=jp.zeros((n, arena.N_LIDAR)),
+            target_visible=jp.zeros((n,), bool), evader_sees=jp.zeros((n,), bool),
+            evader_clearance=jp.zeros((evader.N_CANDIDATES,)),
+        )
+
+    def advance(self, state: State, action: Float[Array, "n 2"]) -> State:
+        """Actions, evader decision, MJX substeps, impacts, capture and time limit; the returned
+        state's sensors are stale until `observe`."""
         cfg = self.cfg
         n = self.n_pursuers
         if action.shape != (n, 2):
@@ -228,7 +247,6 @@ class PursuitEnv:
         m = self.model(state.layout)
         d = physics.set_robots(state.data, self._robot_qpos, pose, velocity, force)
         d = physics.integrate(m, d, cfg.n_substeps)
-        d = mjx.kinematics(m, d)
         pose, _ = physics.read_robots(d, self._robot_qpos)
 
         gap, normal = physics.static_clearance(
@@ -245,7 +263,6 @@ class PursuitEnv:
         hit_robot = jp.any(touching & ~jp.eye(n + 1, dtype=bool), axis=1)
         collisions = (hit_static | hit_robot)[:n].astype(jp.int32)
 
-        sensors = self.sense(m, d, pose, state.params)
         dist_to_evader = jp.linalg.norm(pose[:n, :2] - pose[n, :2], axis=-1)
         captured = jp.any(dist_to_evader < cfg.capture_radius)
         step = state.step + 1
@@ -256,36 +273,53 @@ class PursuitEnv:
             episode_collisions=before + jp.sum(collisions),
         )
         return state.replace(
-            data=d, pose=pose, speed=speed, sensors=sensors, metrics=metrics, step=step,
+            data=d, pose=pose, speed=speed, metrics=metrics, step=step,
             terminated=captured, truncated=(step >= cfg.max_steps) & ~captured, key=key,
         )
 
+    def observe(self, state: State) -> State:
+        """Kinematics at the state's poses and one pass of every sensor."""
+        m = self.model(state.layout)
+        d = mjx.kinematics(m, state.data)
+        return state.replace(data=d, sensors=self.sense(m, d, state.pose, state.params))
+
     # -- sensing -------------------------------------------------------------------------------
     def sense(self, m: mjx.Model, d: mjx.Data, pose: Float[Array, "r 3"], params: EnvParams) -> Sensors:
-        """All sensors at robot poses `pose` (MJX data `d` must hold them, kinematics done)."""
+        """All sensors at robot poses `pose` (MJX data `d` must hold them, kinematics done).
+
+        Every static ray of the step (pursuer lidar, pursuer-to-evader line of sight, the evader's
+        clearance rays) goes through one cast; the teammate lidar adds a cast over pursuers only.
+        """
         cfg = self.cfg
         n = self.n_pursuers
         xy, heading = pose[:, :2], pose[:, 2]
-        wall = lidar.wall_lidar(m, d, xy[:n], heading[:n], cfg.lidar_range)
-        mate = lidar.teammate_lidar(
-            m, d, xy[:n], heading[:n], self._pursuer_geom, layout.ROBOT_RADIUS, cfg.lidar_range
-        )
+        k = n * arena.N_LIDAR
+        lidar_vec = lidar.ray_directions(heading[:n]).reshape(k, 3)
+        lidar_pnt = jp.repeat(lidar.at_sensor_height(xy[:n]), arena.N_LIDAR, axis=0)
         evader_xy = jp.broadcast_to(xy[n], (n, 2))
-        los = lidar.line_of_sight(m, d, xy[:n], evader_xy)
+        ang = evader.candidate_headings(heading[n])
+        evader_vec = jp.stack([jp.cos(ang), jp.sin(ang), jp.zeros_like(ang)], axis=-1)
+        pnt = jp.concatenate([
+            lidar_pnt, lidar.at_sensor_height(xy[:n]),
+            jp.broadcast_to(lidar.at_sensor_height(xy[n:]), evader_vec.shape),
+        ])
+        vec = jp.concatenate([lidar_vec, lidar.towards(xy[:n], evader_xy), evader_vec])
+        static = lidar.static_distance(m, d, pnt, vec, max_range=jp.inf)
+        wall = jp.minimum(static[:k], cfg.lidar_range)
+        mate = lidar.teammate_distance(
+            m, d, lidar_pnt, lidar_vec, wall, layout.ROBOT_RADIUS, cfg.lidar_range
+        )
+        los = lidar.visible(static[k : k + n], xy[:n], evader_xy)
         rel = xy[n] - xy[:n]
         dist = jp.linalg.norm(rel, axis=-1)
         bearing = jp.arctan2(rel[:, 1], rel[:, 0]) - heading[:n]
         in_sector = jp.cos(bearing) >= math.cos(cfg.fov_half_angle) - 1e-6
-        target_visible = los & (dist < params.r_fov) & in_sector
-        evader_sees = los & (dist < cfg.evader_perception_range)
-        ang = evader.candidate_headings(heading[n])
-        vec = jp.stack([jp.cos(ang), jp.sin(ang), jp.zeros_like(ang)], axis=-1)
-        origin = jp.broadcast_to(jp.append(xy[n], arena.SENSOR_HEIGHT), vec.shape)
-        clear, _ = lidar.cast(m, d, origin, vec, arena.RAY_STATIC)
-        clear = jp.where(clear < 0, cfg.lidar_range, jp.minimum(clear, cfg.lidar_range))
         return Sensors(
-            wall_lidar=wall, mate_lidar=mate, target_visible=target_visible, evader_sees=evader_sees,
-            evader_clearance=clear,
+            wall_lidar=wall.reshape(n, arena.N_LIDAR),
+            mate_lidar=mate.reshape(n, arena.N_LIDAR),
+            target_visible=los & (dist < params.r_fov) & in_sector,
+            evader_sees=los & (dist < cfg.evader_perception_range),
+            evader_clearance=jp.minimum(static[k + n :], cfg.lidar_range),
         )
 
     # -- physics-only floor (benchmarks) -------------------------------------------------------

@@ -4,10 +4,14 @@ MuJoCo rangefinders cannot be limited to a geom group, so the env casts the same
 MJCF rangefinders (kept in the model for the viewer) with `mjx.ray`:
 - wall lidar: static geometry only (group 3: walls and obstacles), never robots, so the lidar cannot
   reveal the evader;
-- teammate lidar: static geometry and pursuers (groups 3, 4); the reading is the distance to a
-  teammate, or the range when the first thing the ray meets is an obstacle or a wall (obstacles
-  occlude teammates) or nothing;
+- teammate lidar: the distance to the first teammate along the ray, when it is nearer than the
+  static hit (obstacles occlude teammates), else the range. Equal to one `mj_ray` over groups 3 and
+  4 that reports only pursuer hits, but computed as a second, cheap cast over the pursuer spheres
+  alone (group 4) compared with the static distance of the first;
 - line of sight between two points: blocked by static geometry only.
+
+`mjx.ray` tests every geom its group filter admits (the filter is static), so all static rays of a
+step (both lidars, line of sight, the evader's clearance rays) go through one vmapped cast.
 """
 
 from __future__ import annotations
@@ -33,53 +37,53 @@ def cast(
     return jax.vmap(lambda p, v: mjx.ray(m, d, p, v, geomgroup=geomgroup))(pnt, vec)
 
 
-def _origins(xy: Float[Array, "n 2"]) -> Float[Array, "n 3"]:
+def at_sensor_height(xy: Float[Array, "n 2"]) -> Float[Array, "n 3"]:
     return jp.concatenate([xy, jp.full_like(xy[:, :1], arena.SENSOR_HEIGHT)], axis=-1)
 
 
-def wall_lidar(
-    m: mjx.Model, d: mjx.Data, xy: Float[Array, "n 2"], heading: Float[Array, " n"], max_range: float
-) -> Float[Array, "n 8"]:
-    """Distance along each ray to the nearest wall or obstacle, capped at `max_range`."""
-    n = xy.shape[0]
-    vec = ray_directions(heading)
-    pnt = jp.broadcast_to(_origins(xy)[:, None], vec.shape)
-    dist, _ = cast(m, d, pnt.reshape(-1, 3), vec.reshape(-1, 3), arena.RAY_STATIC)
-    dist = jp.where(dist < 0, max_range, jp.minimum(dist, max_range))
-    return dist.reshape(n, -1)
+def static_distance(
+    m: mjx.Model, d: mjx.Data, pnt: Float[Array, "k 3"], vec: Float[Array, "k 3"], max_range: float
+) -> Float[Array, " k"]:
+    """Distance along each ray to walls and obstacles, capped at `max_range`."""
+    dist, _ = cast(m, d, pnt, vec, arena.RAY_STATIC)
+    return jp.where(dist < 0, max_range, jp.minimum(dist, max_range))
 
 
-def teammate_lidar(
+def teammate_distance(
     m: mjx.Model,
     d: mjx.Data,
-    xy: Float[Array, "n 2"],
-    heading: Float[Array, " n"],
-    pursuer_geom: Int[Array, " n"],
+    pnt: Float[Array, "k 3"],
+    vec: Float[Array, "k 3"],
+    static: Float[Array, " k"],
     robot_radius: float,
     max_range: float,
-) -> Float[Array, "n 8"]:
-    """Distance along each ray to the first teammate it meets before any static geometry.
+) -> Float[Array, " k"]:
+    """Distance to the first pursuer along rays cast from pursuer centres, `max_range` if it is
+    behind static geometry (`static`, from `static_distance`) or absent.
 
-    Rays start just outside the robot's own collider (so it does not see itself) and the reading is
-    measured from the robot's centre.
+    The rays start just outside the casting robot's own sphere, so it does not see itself.
     """
-    n = xy.shape[0]
-    vec = ray_directions(heading)
     offset = robot_radius + 1e-3
-    pnt = _origins(xy)[:, None] + offset * vec
-    dist, geom = cast(m, d, pnt.reshape(-1, 3), vec.reshape(-1, 3), arena.RAY_STATIC_AND_PURSUERS)
-    is_mate = jp.any(geom[:, None] == pursuer_geom[None], axis=-1) & (dist >= 0)
-    dist = jp.where(is_mate, jp.minimum(dist + offset, max_range), max_range)
-    return dist.reshape(n, -1)
+    dist, _ = cast(m, d, pnt + offset * vec, vec, arena.RAY_PURSUERS)
+    dist = dist + offset
+    seen = (dist >= offset) & (dist < static) & (dist <= max_range)
+    return jp.where(seen, dist, max_range)
 
 
-def line_of_sight(
-    m: mjx.Model, d: mjx.Data, a: Float[Array, "k 2"], b: Float[Array, "k 2"]
+def visible(
+    static: Float[Array, " k"], a: Float[Array, "k 2"], b: Float[Array, "k 2"]
 ) -> Bool[Array, " k"]:
-    """Whether the segment a -> b (at sensor height) is free of static geometry."""
+    """Line of sight a -> b given the static distance along the ray from a towards b."""
+    return static >= jp.linalg.norm(b - a, axis=-1)
+
+
+def towards(a: Float[Array, "k 2"], b: Float[Array, "k 2"]) -> Float[Array, "k 3"]:
+    """Horizontal unit vectors from a to b."""
     delta = b - a
-    length = jp.linalg.norm(delta, axis=-1)
-    unit = delta / jp.maximum(length, 1e-9)[:, None]
-    vec = jp.concatenate([unit, jp.zeros_like(unit[:, :1])], axis=-1)
-    dist, _ = cast(m, d, _origins(a), vec, arena.RAY_STATIC)
-    return (dist < 0) | (dist >= length)
+    unit = delta / jp.maximum(jp.linalg.norm(delta, axis=-1), 1e-9)[:, None]
+    return jp.concatenate([unit, jp.zeros_like(unit[:, :1])], axis=-1)
+
+
+def line_of_sight(m: mjx.Model, d: mjx.Data, a: Float[Array, "k 2"], b: Float[Array, "k 2"]) -> Bool[Array, " k"]:
+    """Whether the segment a -> b (at sensor height) is free of static geometry."""
+    return visible(static_distance(m, d, at_sensor_height(a), towards(a, b), max_range=jp.inf), a, b)

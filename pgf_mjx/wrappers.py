@@ -27,12 +27,15 @@ class AutoResetWrapper:
         return self.env.reset(key, params)
 
     def step(self, state: State, action: jax.Array) -> State:
-        nxt = self.env.step(state, action)
+        # choose between the advanced state and a fresh spawn before sensing, so a step casts
+        # its rays once whether or not an episode ends
+        nxt = self.env.advance(state, action)
         key, k_reset = jax.random.split(nxt.key)
-        fresh = self.env.reset(k_reset, nxt.params).replace(
+        fresh = self.env.spawn(k_reset, nxt.params).replace(
             terminated=nxt.terminated, truncated=nxt.truncated, metrics=nxt.metrics
         )
-        return jax.tree.map(lambda a, b: jp.where(nxt.done, a, b), fresh, nxt.replace(key=key))
+        merged = jax.tree.map(lambda a, b: jp.where(nxt.done, a, b), fresh, nxt.replace(key=key))
+        return self.env.observe(merged)
 
     def __getattr__(self, name):
         return getattr(self.env, name)
