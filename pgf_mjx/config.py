@@ -63,6 +63,13 @@ class EnvConfig:
             raise ValueError(f"n_pursuers must be >= 1, got {self.n_pursuers}")
         if self.n_substeps < 1 or self.control_dt <= 0:
             raise ValueError("n_substeps must be >= 1 and control_dt > 0")
+        if self.physics_dt > 0.05 + 1e-9:
+            # at 1.2-1.3 m/s a longer substep moves a robot past the 5 cm contact margin before
+            # MJX sees the contact, and it ends up inside an obstacle
+            raise ValueError(
+                f"control_dt / n_substeps = {self.physics_dt:.3f} s is too long for contacts; "
+                f"use n_substeps >= {math.ceil(self.control_dt / 0.05 - 1e-9)}"
+            )
         if self.n_layouts < 1:
             raise ValueError(f"n_layouts must be >= 1, got {self.n_layouts}")
         if not 0 < self.fov_half_angle <= math.pi:

@@ -6,7 +6,6 @@
      Open it alone: python -m mujoco.viewer --mjcf=assets/mjcf/pursuer.xml -->
 <mujoco model="pursuer">
   <include file="materials.xml"/>
-  <option timestep="0.05" gravity="0 0 0" integrator="implicitfast"/>
   <worldbody>
     <light pos="0 0 3" dir="0 0 -1" directional="true"/>
     <body name="pursuer" pos="0 0 0">
