@@ -41,6 +41,7 @@ class Sensors:
 
     wall_lidar: Float[Array, "n 8"]  # static geometry only, metres
     mate_lidar: Float[Array, "n 8"]  # teammates only (occluded by obstacles), metres
+    target_los: Bool[Array, " n"]  # no static geometry between this pursuer and the evader
     target_visible: Bool[Array, " n"]  # evader inside this pursuer's FOV, in line of sight
     evader_sees: Bool[Array, " n"]  # the evader perceives this pursuer
     evader_clearance: Float[Array, " k"]  # evader's static rays along its candidate headings
@@ -121,6 +122,13 @@ class PursuitEnv:
         self._radii = jp.asarray(radii, dtype=jp.float32)
         self._active = jp.asarray(np.arange(n_slots)[None] < self.bank.n_obstacles[:, None])
         self._spawns = jp.asarray(self.bank.spawns, dtype=jp.float32)
+        # ray view (see pgf_mjx/lidar.py): walls, obstacle slots, then pursuer spheres
+        self._ray_geoms = np.concatenate([self.ids.wall_geom, self.ids.obstacle_geom, self.ids.pursuer_geom])
+        mj_data = mujoco.MjData(mj_sim)
+        mujoco.mj_kinematics(mj_sim, mj_data)
+        self._ray_xmat = jp.asarray(mj_data.geom_xmat[self._ray_geoms].reshape(-1, 3, 3), dtype=jp.float32)
+        self._wall_xpos = jp.asarray(mj_data.geom_xpos[self.ids.wall_geom], dtype=jp.float32)
+        self._collider_offset = jp.asarray(mj_sim.geom_pos[self.ids.pursuer_geom], dtype=jp.float32)
         r = cfg.n_pursuers + 1
         self._v_max = np.full((r,), cfg.pursuer_v_max, dtype=np.float32)
         self.evader_cfg = evader.EvaderConfig(perception_range=cfg.evader_perception_range)
@@ -216,7 +224,8 @@ class PursuitEnv:
         n = self.n_pursuers
         return Sensors(
             wall_lidar=jp.zeros((n, arena.N_LIDAR)), mate_lidar=jp.zeros((n, arena.N_LIDAR)),
-            target_visible=jp.zeros((n,), bool), evader_sees=jp.zeros((n,), bool),
+            target_los=jp.zeros((n,), bool), target_visible=jp.zeros((n,), bool),
+            evader_sees=jp.zeros((n,), bool),
             evader_clearance=jp.zeros((evader.N_CANDIDATES,)),
         )
 
@@ -278,18 +287,29 @@ class PursuitEnv:
         )
 
     def observe(self, state: State) -> State:
-        """Kinematics at the state's poses and one pass of every sensor."""
-        m = self.model(state.layout)
-        d = mjx.kinematics(m, state.data)
-        return state.replace(data=d, sensors=self.sense(m, d, state.pose, state.params))
+        """One pass of every sensor at the state's poses."""
+        return state.replace(sensors=self.sense(state.layout, state.pose, state.params))
 
     # -- sensing -------------------------------------------------------------------------------
-    def sense(self, m: mjx.Model, d: mjx.Data, pose: Float[Array, "r 3"], params: EnvParams) -> Sensors:
-        """All sensors at robot poses `pose` (MJX data `d` must hold them, kinematics done).
+    def _ray_view(self, layout_index: jax.Array, pose: jax.Array) -> tuple[mjx.Model, mjx.Data]:
+        n = self.n_pursuers
+        z = jp.where(self._active[layout_index], arena.OBSTACLE_Z, arena.PARK_Z)
+        obstacles = jp.concatenate([self._centers[layout_index], z[:, None]], axis=-1)
+        pursuers = jp.concatenate([pose[:n, :2], jp.zeros((n, 1))], axis=-1) + self._collider_offset
+        xpos = jp.concatenate([self._wall_xpos, obstacles, pursuers])
+        size = jp.stack([self._radii[layout_index], jp.full_like(self._radii[layout_index], arena.OBSTACLE_HALF_HEIGHT),
+                         jp.zeros_like(self._radii[layout_index])], axis=-1)
+        m = self.mjx_model.replace(geom_size=self.mjx_model.geom_size.at[self._obstacle_geom].set(size))
+        return lidar.ray_view(m, self._data0, self._ray_geoms, xpos, self._ray_xmat)
+
+    def sense(self, layout_index: jax.Array, pose: Float[Array, "r 3"], params: EnvParams) -> Sensors:
+        """All sensors of the robots at poses `pose` (pursuers, then the evader) in a layout.
 
         Every static ray of the step (pursuer lidar, pursuer-to-evader line of sight, the evader's
-        clearance rays) goes through one cast; the teammate lidar adds a cast over pursuers only.
+        clearance rays) goes through one cast on the ray view; the teammate lidar adds a cast over
+        the pursuer spheres.
         """
+        m, d = self._ray_view(layout_index, pose)
         cfg = self.cfg
         n = self.n_pursuers
         xy, heading = pose[:, :2], pose[:, 2]
@@ -317,6 +337,7 @@ class PursuitEnv:
         return Sensors(
             wall_lidar=wall.reshape(n, arena.N_LIDAR),
             mate_lidar=mate.reshape(n, arena.N_LIDAR),
+            target_los=los,
             target_visible=los & (dist < params.r_fov) & in_sector,
             evader_sees=los & (dist < cfg.evader_perception_range),
             evader_clearance=jp.minimum(static[k + n :], cfg.lidar_range),

@@ -10,18 +10,40 @@ MJCF rangefinders (kept in the model for the viewer) with `mjx.ray`:
   alone (group 4) compared with the static distance of the first;
 - line of sight between two points: blocked by static geometry only.
 
-`mjx.ray` tests every geom its group filter admits (the filter is static), so all static rays of a
-step (both lidars, line of sight, the evader's clearance rays) go through one vmapped cast.
+`mjx.ray` maps every ray into the frame of every geom of the model before its group filter
+applies, so the env casts on a *ray view*: the model and data cut down to the geoms rays may hit
+(static colliders and pursuer spheres; no visuals, no evader), with their world poses written
+directly (static geoms do not move; a pursuer sphere sits at its robot's position), so no
+kinematics pass is needed either. All static rays of a step (both lidars, line of sight, the
+evader's clearance rays) go through one vmapped cast.
 """
 
 from __future__ import annotations
 
 import jax
 import jax.numpy as jp
+import numpy as np
 from jaxtyping import Array, Bool, Float, Int
 from mujoco import mjx
 
 from pgf_mjx import arena
+
+
+def ray_view(
+    m: mjx.Model,
+    d: mjx.Data,
+    geom_ids: np.ndarray,
+    geom_xpos: Float[Array, "g 3"],
+    geom_xmat: Float[Array, "g 3 3"],
+) -> tuple[mjx.Model, mjx.Data]:
+    """`m` and `d` restricted to the geoms `geom_ids` (with world poses `geom_xpos`, `geom_xmat`)
+    for `mjx.ray`, which reads only these fields. Geom ids in results index `geom_ids`."""
+    view = m.replace(
+        geom_bodyid=m.geom_bodyid[geom_ids], geom_group=m.geom_group[geom_ids],
+        geom_type=m.geom_type[geom_ids], geom_size=m.geom_size[geom_ids],
+        geom_matid=m.geom_matid[geom_ids], geom_rgba=m.geom_rgba[geom_ids],
+    )
+    return view, d.replace(geom_xpos=geom_xpos, geom_xmat=geom_xmat)
 
 
 def ray_directions(heading: Float[Array, " n"]) -> Float[Array, "n 8 3"]:
@@ -82,8 +104,3 @@ def towards(a: Float[Array, "k 2"], b: Float[Array, "k 2"]) -> Float[Array, "k 3
     delta = b - a
     unit = delta / jp.maximum(jp.linalg.norm(delta, axis=-1), 1e-9)[:, None]
     return jp.concatenate([unit, jp.zeros_like(unit[:, :1])], axis=-1)
-
-
-def line_of_sight(m: mjx.Model, d: mjx.Data, a: Float[Array, "k 2"], b: Float[Array, "k 2"]) -> Bool[Array, " k"]:
-    """Whether the segment a -> b (at sensor height) is free of static geometry."""
-    return visible(static_distance(m, d, at_sensor_height(a), towards(a, b), max_range=jp.inf), a, b)

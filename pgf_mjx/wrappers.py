@@ -27,14 +27,18 @@ class AutoResetWrapper:
         return self.env.reset(key, params)
 
     def step(self, state: State, action: jax.Array) -> State:
-        # choose between the advanced state and a fresh spawn before sensing, so a step casts
-        # its rays once whether or not an episode ends
         nxt = self.env.advance(state, action)
         key, k_reset = jax.random.split(nxt.key)
-        fresh = self.env.spawn(k_reset, nxt.params).replace(
-            terminated=nxt.terminated, truncated=nxt.truncated, metrics=nxt.metrics
+        fresh = self.env.spawn(k_reset, nxt.params)
+        pick = lambda a, b: jp.where(nxt.done, a, b)  # noqa: E731
+        # Only the small fields are chosen: `advance` rewrites the MJX data's qpos, qvel and applied
+        # forces from pose and speed every step, so the ended episode's data serves the next one.
+        # The choice comes before sensing, so a step casts its rays once either way.
+        merged = nxt.replace(
+            pose=pick(fresh.pose, nxt.pose), speed=pick(fresh.speed, nxt.speed),
+            layout=pick(fresh.layout, nxt.layout), step=pick(fresh.step, nxt.step),
+            key=pick(fresh.key, key),
         )
-        merged = jax.tree.map(lambda a, b: jp.where(nxt.done, a, b), fresh, nxt.replace(key=key))
         return self.env.observe(merged)
 
     def __getattr__(self, name):

@@ -8,7 +8,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from pgf_mjx import arena, layout, lidar
+from pgf_mjx import arena, layout
 
 TOL = 5e-4
 N_POSES = 60  # per arena; two arenas give 120 poses, 8 * 3 rays of each lidar per pose
@@ -83,12 +83,10 @@ def _c_reference(env, idx: int, pose: np.ndarray, max_range: float):
 
 def _sense_fn(env):
     """Jitted, vmapped: sensors and pursuer-to-evader line of sight at given poses in MJX."""
-    n = env.n_pursuers
 
     def fn(idx, pose):
-        state = env.reset_to(idx, pose)
-        los = lidar.line_of_sight(env.model(idx), state.data, pose[:n, :2], jp.broadcast_to(pose[n, :2], (n, 2)))
-        return state.sensors, los
+        sensors = env.reset_to(idx, pose).sensors
+        return sensors, sensors.target_los
 
     return jax.jit(jax.vmap(fn))
 
