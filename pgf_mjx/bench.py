@@ -1,8 +1,10 @@
 """Benchmark: env-steps/s of the full simulator step next to the physics-only floor.
 
 One env-step = one environment (all its robots) advancing one 0.2 s control step. For each arena
-and batch size the same model runs (a) `physics`: its MJX substeps alone (sensors off, no actions,
-evader or env logic), (b) `sim`: the full auto-resetting env step with random pursuer actions.
+and batch size the same model runs (a) `physics`: its MJX substeps alone, every robot keeping its
+heading and speed (sensors off, no actions, evader or env logic), (b) `sim`: the full auto-resetting
+env step with random pursuer actions. Both start from the state after one warm-up scan of the sim,
+with the robots in motion.
 Compilation is excluded: each scan of `--steps` control steps is compiled, run once to warm up,
 then timed `--repeats` times (best kept).
 
@@ -76,6 +78,9 @@ def bench_batched(arenas, batches, steps: int, repeats: int, n_layouts: int) -> 
         for batch in batches:
             reset, sim, phys = rollout_fns(env, batch, steps)
             state = reset(jax.random.split(jax.random.PRNGKey(0), batch))
+            # both start from robots in motion (after one warm-up scan of the sim): MJX's solver
+            # exits early when nothing moves, so a floor stepped at rest would be too cheap
+            state = sim(state, jax.random.PRNGKey(2))
             t_phys = _time(phys, state, repeats=repeats)
             t_sim = _time(sim, state, jax.random.PRNGKey(1), repeats=repeats)
             row = dict(
@@ -105,7 +110,7 @@ def bench_single(arenas, steps: int, repeats: int, n_layouts: int) -> list[dict]
         action = jp.zeros((env.n_pursuers, 2)).at[:, 1].set(0.2)
         sim = jax.jit(lambda s: jax.lax.scan(lambda s, _: (auto.step(s, action), None), s, None, steps)[0])
         phys = jax.jit(lambda s: jax.lax.scan(lambda s, _: (env.physics_step(s), None), s, None, steps)[0])
-        state = jax.jit(env.reset)(jax.random.PRNGKey(0))
+        state = sim(jax.jit(env.reset)(jax.random.PRNGKey(0)))  # robots in motion, as above
         row = dict(
             arena=arena, sim_ms=1e3 * _time(sim, state, repeats=repeats) / steps,
             physics_ms=1e3 * _time(phys, state, repeats=repeats) / steps,

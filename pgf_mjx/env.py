@@ -345,6 +345,13 @@ class PursuitEnv:
 
     # -- physics-only floor (benchmarks) -------------------------------------------------------
     def physics_step(self, state: State) -> State:
-        """The MJX substeps of one control step alone: no actions, sensors, evader or env logic."""
-        d = physics.integrate(self.model(state.layout), state.data, self.cfg.n_substeps)
-        return state.replace(data=d)
+        """The MJX substeps of one control step alone: every robot keeps its heading and speed (no
+        actions, evader, impacts, sensors or episode logic). MJX's solver stops early when
+        nothing touches, so the floor drives the robots as the env does rather than stepping
+        them at rest."""
+        heading, speed = state.pose[:, 2], state.speed
+        velocity = speed[:, None] * jp.stack([jp.cos(heading), jp.sin(heading)], axis=-1)
+        d = physics.set_robots(state.data, self._robot_qpos, state.pose, velocity, jp.zeros_like(velocity))
+        d = physics.integrate(self.model(state.layout), d, self.cfg.n_substeps)
+        pose, _ = physics.read_robots(d, self._robot_qpos)
+        return state.replace(data=d, pose=pose)
