@@ -63,7 +63,7 @@ def rollout_fns(env, batch: int, steps: int):
     def phys_body(state, _):
         return jax.vmap(env.physics_step)(state), None
 
-    sim = jax.jit(lambda s, k: jax.lax.scan(sim_body, (s, k), None, steps)[0])
+    sim = jax.jit(lambda s, k: jax.lax.scan(sim_body, (s, k), None, steps)[0][0])
     phys = jax.jit(lambda s: jax.lax.scan(phys_body, s, None, steps)[0])
     reset = jax.jit(jax.vmap(env.reset))
     return reset, sim, phys
