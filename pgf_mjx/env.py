@@ -57,7 +57,7 @@ class Metrics:
 
 @struct.dataclass
 class State:
-    data: mjx.Data
+    data: mjx.Data  # MJX data of the last substep (every substep recomputes its kinematics)
     pose: Float[Array, "r 3"]  # [x, y, theta] per robot, r = n_pursuers + 1 (evader last)
     speed: Float[Array, " r"]  # forward speed per robot (the v of SPEC's state [x, y, theta, v])
     layout: Int[Array, ""]  # index into the env's layout bank
@@ -77,9 +77,9 @@ class State:
 def _make_layouts(cfg: EnvConfig) -> list[layout.Layout]:
     if cfg.layout_set == "train":
         return [layout.training_layout()]
-    spec = layout.dense_spec(cfg.arena_size)
     if cfg.layout_set == "eval":
         return layout.eval_layouts(cfg.arena_size, cfg.n_layouts)
+    spec = layout.dense_spec(cfg.arena_size)
     return [layout.generate_layout(spec, seed) for seed in range(cfg.n_layouts)]
 
 
@@ -131,6 +131,8 @@ class PursuitEnv:
         self._collider_offset = jp.asarray(mj_sim.geom_pos[self.ids.pursuer_geom], dtype=jp.float32)
         r = cfg.n_pursuers + 1
         self._v_max = np.full((r,), cfg.pursuer_v_max, dtype=np.float32)
+        bodies = np.concatenate([self.ids.pursuer_body, [self.ids.evader_body]])
+        self._mass = jp.asarray(self.mj_model.body_mass[bodies], dtype=jp.float32)
         self.evader_cfg = evader.EvaderConfig(perception_range=cfg.evader_perception_range)
 
     # -- sizes ---------------------------------------------------------------------------------
@@ -248,8 +250,7 @@ class PursuitEnv:
             state.pose[:, 2], state.speed, actions, v_max, cfg.max_turn, cfg.max_accel
         )
         velocity = speed[:, None] * jp.stack([jp.cos(heading), jp.sin(heading)], axis=-1)
-        mass = self.mj_model.body_mass[np.concatenate([self.ids.pursuer_body, [self.ids.evader_body]])]
-        force = jp.asarray(mass)[:, None] * physics.repulsion(
+        force = self._mass[:, None] * physics.repulsion(
             state.pose[:, :2], cfg.repulsion_radius, cfg.repulsion_accel
         )
         pose = jp.concatenate([state.pose[:, :2], heading[:, None]], axis=-1)
