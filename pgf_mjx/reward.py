@@ -1,0 +1,82 @@
+"""Composite reward r = r_mission + r_safety + r_guide + r_explore as small named terms.
+
+Each term is a per-pursuer array; `total` sums them and a trainer logs each as `reward/<name>`.
+Penalties are negative rewards whatever sign the paper writes. Weights the paper does not give are
+the project's choice (`RewardConfig` defaults): ordinary capture +2000 (clean capture, with no
+collision in the episode, +6000 as the paper says), static penalty -1 per step below 0.05 m/s,
+lambda_pot = 1 per metre of A* distance, lambda_align = 0.5, exploration +0.5 per newly observed
+cell and +1 per metre of progress to the assigned sub-goal. Every pursuer receives the team's
+capture bonus. The time and collision weights come from the curriculum stage.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import jax.numpy as jp
+from jaxtyping import Array, Bool, Float
+
+from pgf_mjx.curriculum import Stage
+
+
+@dataclasses.dataclass(frozen=True)
+class RewardConfig:
+    gamma: float = 0.99  # the discount of the potential shaping (the learner's gamma)
+    clean_capture: float = 6000.0
+    capture: float = 2000.0
+    static: float = -1.0
+    static_speed: float = 0.05  # m/s below which a pursuer counts as static
+    potential: float = 1.0  # lambda_pot
+    align: float = 0.5  # lambda_align
+    new_cell: float = 0.5
+    progress: float = 1.0
+    max_distance: float = 60.0  # A* distances are clipped here so unreachable goals stay finite
+
+
+def potential(astar_distance: Float[Array, " n"], cfg: RewardConfig) -> Float[Array, " n"]:
+    """Phi(s) = -D_A*(p, g), clipped at `max_distance` (unreachable goals)."""
+    return -jp.minimum(astar_distance, cfg.max_distance)
+
+
+def terms(
+    stage: Stage,
+    cfg: RewardConfig,
+    *,
+    captured: Bool[Array, ""],
+    episode_collisions: Float[Array, ""],
+    collided: Bool[Array, " n"],
+    speed: Float[Array, " n"],
+    phi: Float[Array, " n"],
+    phi_next: Float[Array, " n"],
+    v_guide: Float[Array, "n 2"],
+    exploring: Bool[Array, " n"],
+    new_cells: Float[Array, " n"],
+    goal_progress: Float[Array, " n"],
+) -> dict[str, Float[Array, " n"]]:
+    """The named reward terms of one step, per pursuer.
+
+    Args:
+      phi, phi_next: potential before and after the step, both for the step's sub-goal (when the
+        sub-goal switched, both use the new one, so the shaping stays potential-based).
+      v_guide: body-frame guidance vector; a pursuer's velocity is (speed, 0) in its body frame.
+      new_cells: cells this pursuer's sensing observed for the first time this step.
+      goal_progress: decrease of the distance to the assigned sub-goal this step (m).
+    """
+    n = speed.shape[0]
+    ones = jp.ones((n,))
+    clean = episode_collisions == 0
+    bonus = jp.where(captured, jp.where(clean, cfg.clean_capture, cfg.capture), 0.0)
+    explore = stage.exploration_scale * (cfg.new_cell * new_cells + cfg.progress * goal_progress)
+    return {
+        "time": stage.time_penalty * ones,
+        "capture": bonus * ones,
+        "collision": stage.collision_penalty * collided.astype(jp.float32),
+        "static": cfg.static * (speed < cfg.static_speed).astype(jp.float32),
+        "potential": cfg.potential * (cfg.gamma * phi_next - phi),
+        "align": cfg.align * jp.clip(speed * v_guide[:, 0], 0.0, 1.0) * speed,
+        "explore": jp.where(exploring, explore, 0.0),
+    }
+
+
+def total(named: dict[str, Float[Array, " n"]]) -> Float[Array, " n"]:
+    return sum(named.values())
