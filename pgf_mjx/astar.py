@@ -1,0 +1,305 @@
+"""A* topological guidance: exact grid distance fields, the A* path's local waypoint w* and the
+guidance vector v_guide (SPEC "A* topological guidance"), plus the Euclidean Guidance baseline.
+
+Grid convention (shared with the belief and frontier modules): the arena [0, L]^2 is an (H, W) grid
+of `res`-metre cells; cell (i, j) has row i = y index, column j = x index and centre
+((j + 0.5) res, (i + 0.5) res). `blocked` is True for occupied cells; the caller decides what
+unknown cells are (the guidance layer passes them as free).
+
+Moves are 8-connected between cell centres: a straight step costs `res`, a diagonal step
+`res * sqrt(2)`. A diagonal step is allowed only if both orthogonally adjacent cells are free (no
+corner cutting), so paths never squeeze between two diagonally touching obstacles.
+
+Instead of one A* search per query, `distance_field` computes the exact shortest-path length from
+every cell to the goal (Dijkstra's field from the goal; moves are symmetric). The A* distance of any
+start is then a lookup, and the path A* returns is the field's steepest descent, which
+`descent_path` follows for a fixed number of steps. One field serves every query to the same goal.
+
+Algorithm: Bellman-Ford (Jacobi) relaxation on the 8-connected graph augmented with exact
+straight-run shortcuts. Besides its 8 neighbours, each cell relaxes from the cells 2, 4 and 8 steps
+away in each of the 8 directions, at 2, 4 or 8 times the step cost, when every move of that
+straight run is allowed (read from per-line run lengths computed once). A shortcut is the length
+of a real path, so distances are unchanged, but an optimal path needs far fewer relaxation steps:
+about the sum over its straight segments of popcount(length) rather than its number of cells. A
+step is one fused whole-grid kernel over 32 candidates; steps repeat in a `lax.while_loop`, checked
+every `_CHECK_EVERY` steps, until a check finds no value changed (bounded by H * W steps, so it
+cannot hang). Distances are integers (below), so the loop stops at the exact fixpoint, which is
+Dijkstra's result.
+
+Why this scheme (2-core CPU, 64 grids, distances to a random free goal): on the 20x20 eval layouts
+(80x80 cells at res 0.25) plain 8-neighbour Bellman-Ford needs up to 104 steps (173 ms);
+Gauss-Seidel directional sweeps (Hillis-Steele min-plus scans along rows, columns and diagonals)
+need 5-10 rounds of 8 sweeps x 7 doubling levels, ~560 sequential whole-grid ops (218 ms);
+shortcut relaxation needs at most 28 steps (20 on average; ~80 ms). It also has the fewest
+sequential kernels (one launch and one pass over memory per step), which is what bounds a GPU
+(not measured there yet). Open 80x80: 16 steps (47 ms); the 10x10 training
+map at 40x40: 14 steps (18 ms); 0-40% random cell noise: up to 98 steps (250 ms). Under `vmap`
+the loop runs until the slowest grid of the batch has converged.
+
+Memory per grid in the loop: the int32 field and its padded copy, and 4 int8 run-length maps
+padded by 8 cells: about 4 H W + 8 (H + 16)(W + 16) bytes (~100 kB at 80x80).
+"""
+
+from __future__ import annotations
+
+import math
+
+import jax
+import jax.numpy as jp
+from jaxtyping import Array, Bool, Float, Int
+
+UNREACHABLE = 1e6
+"""Distance (m) of blocked cells and of cells with no path to the goal: longer than any path on a
+grid of fewer than 7e5 / res cells (res in m), and never NaN or inf. A potential -D_A* must still
+be clipped (see `pgf_mjx.reward.potential`)."""
+
+# Distances are integers in units of res / S, a diagonal step D units with D / S a Pell convergent
+# of sqrt(2) (relative error 4e-11 at 80x80, 1e-8 at 250x250). Integer sums are exact, so a step
+# changes a value only when it finds a genuinely shorter path and the loop stops at the exact
+# fixpoint; with float32 sums, different groupings of the same path keep producing 1-ulp
+# "improvements" (measured with directional sweeps: 15-18 rounds instead of 2 on an open grid).
+_BIG = 2**30 - 1  # "no path"; _BIG + any jump cost still fits in int32
+
+
+def _pell_units(n_cells: int) -> tuple[int, int]:
+    """The most accurate (S, D) ~ (1, sqrt 2) such that no simple path overflows: n_cells * D < _BIG."""
+    s, d = 1, 1
+    while n_cells * (d + 2 * s) < _BIG:
+        s, d = d + s, d + 2 * s
+    if d == 1:
+        raise ValueError(f"a grid of {n_cells} cells is too large for int32 distances")
+    return s, d
+
+
+# (di, dj) of the 8 moves
+_MOVES = ((0, 1), (0, -1), (1, 0), (-1, 0), (1, 1), (-1, -1), (1, -1), (-1, 1))
+# one direction per family of grid lines (rows, columns, diagonals, anti-diagonals)
+_LINES = ((0, 1), (1, 0), (1, 1), (1, -1))
+# Straight jumps of 1, 2, 4, 8 steps. Adding 16..64 cut the eval maps' worst case only from 28 to
+# 26 steps, at twice the work per step.
+_N_JUMPS = 4
+_MAX_JUMP = 1 << (_N_JUMPS - 1)
+_CHECK_EVERY = 2  # relaxation steps between convergence checks
+
+# below this squared length (1 um^2) the guidance direction is undefined
+_MIN_SQ_NORM = 1e-12
+
+
+def _shift(x: Array, di: int, dj: int, fill) -> Array:
+    """y[i, j] = x[i - di, j - dj] (static offsets), `fill` where that falls outside the grid."""
+    h, w = x.shape
+    pad = ((max(di, 0), max(-di, 0)), (max(dj, 0), max(-dj, 0)))
+    xp = jp.pad(x, pad, constant_values=fill)
+    i0, j0 = max(-di, 0), max(-dj, 0)
+    return xp[i0 : i0 + h, j0 : j0 + w]
+
+
+def _move_ok(free: Bool[Array, "h w"], di: int, dj: int) -> Bool[Array, "h w"]:
+    """Whether the move (i - di, j - dj) -> (i, j) is allowed, stored at (i, j): both ends free and
+    inside the grid, and for a diagonal both orthogonally adjacent cells free (no corner cutting)."""
+    ok = free & _shift(free, di, dj, False)
+    if di and dj:
+        ok = ok & _shift(free, di, 0, False) & _shift(free, 0, dj, False)
+    return ok
+
+
+def _run_length(ok: Bool[Array, "h w"], di: int, dj: int) -> Int[Array, "h w"]:
+    """Consecutive allowed moves along (di, dj) ending at each cell, capped at _MAX_JUMP (int8)."""
+    run = jp.zeros(ok.shape, jp.int8)
+    for _ in range(_MAX_JUMP):
+        run = jp.where(ok, _shift(run, di, dj, 0) + 1, 0).astype(jp.int8)
+    return run
+
+
+def _solve(
+    blocked: Bool[Array, "h w"], goal_cell: Int[Array, "2"], res: float
+) -> tuple[Float[Array, "h w"], Int[Array, ""]]:
+    """`distance_field` and the number of relaxation steps it ran (the last check found no change)."""
+    h, w = blocked.shape
+    straight, diagonal = _pell_units(h * w)
+    free = ~blocked
+    p = _MAX_JUMP
+    runs = jp.stack([_run_length(_move_ok(free, di, dj), di, dj) for di, dj in _LINES])
+    runs = jp.pad(runs, ((0, 0), (p, p), (p, p)))  # 0 outside: no move leaves the grid
+    rows = jp.arange(h)[:, None]
+    cols = jp.arange(w)[None, :]
+    is_goal = (rows == goal_cell[0]) & (cols == goal_cell[1]) & free
+    d0 = jp.where(is_goal, 0, _BIG).astype(jp.int32)
+
+    def at(x: Array, oi: int, oj: int) -> Array:
+        """x[..., c + (oi, oj)] for every cell c of the grid, x padded by p."""
+        return x[..., p + oi : p + oi + h, p + oj : p + oj + w]
+
+    def relax(_, carry):
+        d, runs = carry
+        dp = jp.pad(d, p, constant_values=_BIG)
+        new = d
+        for line, (di, dj) in enumerate(_LINES):
+            unit = diagonal if di and dj else straight
+            for k in range(_N_JUMPS):
+                n = 1 << k
+                # n moves along +u from c - n u end at c; along -u from c + n u they are the
+                # +u moves ending at c + n u (moves are symmetric)
+                fwd = jp.where(at(runs[line], 0, 0) >= n, n * unit, _BIG)
+                bwd = jp.where(at(runs[line], n * di, n * dj) >= n, n * unit, _BIG)
+                new = jp.minimum(new, at(dp, -n * di, -n * dj) + fwd)
+                new = jp.minimum(new, at(dp, n * di, n * dj) + bwd)
+        # The no-op clamp makes `runs` loop-variant: otherwise XLA's loop-invariant code motion
+        # hoists the 32 jump masks out of the loop as int32 arrays, 32x the memory of the field.
+        return new, jp.minimum(runs, p)
+
+    def check(carry):
+        d, runs, _, n_steps = carry
+        new, runs = jax.lax.fori_loop(0, _CHECK_EVERY, relax, (d, runs))
+        return new, runs, jp.any(new < d), n_steps + _CHECK_EVERY
+
+    def not_done(carry):
+        _, _, changed, n_steps = carry
+        return changed & (n_steps < h * w)
+
+    init = (d0, runs, jp.array(True), jp.array(0))
+    d, _, _, n_steps = jax.lax.while_loop(not_done, check, init)
+    metres = d.astype(jp.float32) * (res / straight)
+    return jp.where(d >= _BIG, UNREACHABLE, metres).astype(jp.float32), n_steps
+
+
+def distance_field(blocked: Bool[Array, "h w"], goal_cell: Int[Array, "2"], res: float) -> Float[Array, "h w"]:
+    """Exact shortest 8-connected path length (m) from every cell to `goal_cell`.
+
+    Args:
+      blocked: (H, W) occupancy, True = occupied.
+      goal_cell: (2,) int (row, col) of the goal, e.g. from `cell_of`.
+      res: cell size in metres.
+    Returns:
+      (H, W) float32 distances; `UNREACHABLE` for blocked cells and cells with no path. If the goal
+      cell is blocked (or outside the grid) every cell is `UNREACHABLE`: the caller should pick a
+      free goal cell (the frontier allocator's sub-goals are free cells).
+    """
+    return _solve(blocked, goal_cell, res)[0]
+
+
+def path_length(field: Float[Array, "h w"], cell: Int[Array, "... 2"]) -> Float[Array, "..."]:
+    """A* path length D_A* (m) from `cell` (row, col) to the field's goal; `UNREACHABLE` if none."""
+    return field[cell[..., 0], cell[..., 1]]
+
+
+def cell_of(xy: Float[Array, "... 2"], res: float, shape: tuple[int, int]) -> Int[Array, "... 2"]:
+    """(row, col) int32 of the cell containing world point `xy` (m), clipped into the (H, W) grid."""
+    ij = jp.floor(xy[..., ::-1] / res).astype(jp.int32)
+    return jp.clip(ij, 0, jp.array(shape, jp.int32) - 1)
+
+
+def cell_centre(cell: Int[Array, "... 2"], res: float) -> Float[Array, "... 2"]:
+    """World (x, y) in metres of the centre of cell (row, col)."""
+    return (cell[..., ::-1].astype(jp.float32) + 0.5) * res
+
+
+def descent_path(
+    field: Float[Array, "h w"], blocked: Bool[Array, "h w"], start_cell: Int[Array, "2"], res: float, n_steps: int
+) -> Int[Array, "n_steps+1 2"]:
+    """The A* path from `start_cell` as cells: `n_steps` (static) steepest-descent steps of `field`.
+
+    Each step goes to the allowed 8-neighbour (free, no corner cutting) with the smallest
+    field + step cost, i.e. a predecessor on an optimal path, and only if it is strictly nearer the
+    goal; the path therefore stays at the goal once there, and stays at the start if the start is
+    blocked or cannot reach the goal. Row 0 is `start_cell`.
+    """
+    h, w = field.shape
+    free = ~blocked
+    moves = jp.array(_MOVES, jp.int32)
+    step_cost = res * jp.where(jp.all(moves != 0, axis=-1), math.sqrt(2.0), 1.0)
+    hi = jp.array([h - 1, w - 1])
+
+    def free_at(c: Int[Array, "... 2"]) -> Bool[Array, "..."]:
+        inside = jp.all((c >= 0) & (c <= hi), axis=-1)
+        cc = jp.clip(c, 0, hi)
+        return inside & free[cc[..., 0], cc[..., 1]]
+
+    def step(cell, _):
+        cand = cell + moves
+        # the two cells orthogonally adjacent to the move; for a straight move they are the
+        # endpoints themselves, so one rule covers both kinds
+        ok = (
+            free_at(cell)
+            & free_at(cand)
+            & free_at(cell + moves * jp.array([1, 0]))
+            & free_at(cell + moves * jp.array([0, 1]))
+        )
+        cc = jp.clip(cand, 0, hi)
+        f_cand = field[cc[:, 0], cc[:, 1]]
+        k = jp.argmin(jp.where(ok, f_cand + step_cost, jp.inf))
+        move = ok[k] & (f_cand[k] < field[cell[0], cell[1]])
+        nxt = jp.where(move, cand[k], cell)
+        return nxt, nxt
+
+    start_cell = start_cell.astype(jp.int32)
+    _, cells = jax.lax.scan(step, start_cell, None, length=n_steps)
+    return jp.concatenate([start_cell[None], cells], axis=0)
+
+
+def waypoint(
+    field: Float[Array, "h w"],
+    blocked: Bool[Array, "h w"],
+    start_xy: Float[Array, "2"],
+    res: float,
+    lookahead: float = 1.5,
+    max_path_cells: int = 32,
+    goal_xy: Float[Array, "2"] | None = None,
+) -> Float[Array, "2"]:
+    """Local waypoint w* (m): the farthest point of the A* path still within `lookahead` of the start.
+
+    The path is the cell centres of `descent_path` from the start's cell (`max_path_cells` steps,
+    static). "Farthest" is along the path: w* is the last point of the path's first stretch inside
+    the lookahead disc, so once the path leaves the disc (say, to go around a thin wall) its
+    points that come back into the disc behind the wall are never taken. The straight line from p
+    to w* is not checked against obstacles (w* is a path point; at 1.5 m it may clip a corner).
+    With `max_path_cells` >= lookahead / res + 2 the path only ends early at the goal.
+
+    Args:
+      field: (H, W) `distance_field` of the goal.
+      blocked: (H, W) the occupancy the field was computed on.
+      start_xy: (2,) agent position p (m).
+      res: cell size (m).
+      lookahead: d_lookahead (m).
+      max_path_cells: path steps followed (static).
+      goal_xy: (2,) optional exact goal position, used instead of the goal cell's centre as the
+        path's end point, so that near the goal v_guide points at the goal itself.
+    Returns:
+      (2,) w*; the start cell's centre if no path point is within `lookahead`; `start_xy` itself
+      (so v_guide = 0) if the start cell is blocked or cannot reach the goal.
+    """
+    start = cell_of(start_xy, res, field.shape)
+    cells = descent_path(field, blocked, start, res, max_path_cells)
+    pts = cell_centre(cells, res)
+    if goal_xy is not None:
+        pts = jp.where((path_length(field, cells) == 0.0)[:, None], goal_xy, pts)
+    inside = jp.linalg.norm(pts - start_xy, axis=-1) <= lookahead
+    n_inside = jp.sum(jp.cumprod(inside))  # length of the first stretch inside the disc
+    w_star = pts[jp.maximum(n_inside - 1, 0)]
+    return jp.where(path_length(field, start) < UNREACHABLE, w_star, start_xy)
+
+
+def guidance(
+    start_xy: Float[Array, "2"], heading: Float[Array, ""], waypoint_xy: Float[Array, "2"]
+) -> Float[Array, "2"]:
+    """v_guide = R(-heading) (w* - p) / ||w* - p||: unit direction to the waypoint in the body
+    frame (x forward, y left); the zero vector when w* is (within 1 um of) p."""
+    delta = waypoint_xy - start_xy
+    sq = jp.sum(delta**2)
+    ok = sq > _MIN_SQ_NORM
+    # the where-guarded rsqrt keeps NaN out of values and gradients when w* == p
+    unit = jp.where(ok, delta * jax.lax.rsqrt(jp.where(ok, sq, 1.0)), 0.0)
+    c, s = jp.cos(heading), jp.sin(heading)
+    return jp.stack([c * unit[0] + s * unit[1], -s * unit[0] + c * unit[1]])
+
+
+def euclidean_guidance(
+    start_xy: Float[Array, "2"], heading: Float[Array, ""], goal_xy: Float[Array, "2"]
+) -> Float[Array, "2"]:
+    """Euclidean Guidance baseline: body-frame unit vector straight to the goal, obstacles ignored."""
+    return guidance(start_xy, heading, goal_xy)
+
+
+def euclidean_distance(start_xy: Float[Array, "... 2"], goal_xy: Float[Array, "... 2"]) -> Float[Array, "..."]:
+    """Euclidean Guidance baseline's D (m): straight-line distance, replacing D_A* in the potential."""
+    return jp.linalg.norm(goal_xy - start_xy, axis=-1)

@@ -1,0 +1,304 @@
+"""Batched grid A* (`pgf_mjx.astar`) against a plain-Python `heapq` A* and Dijkstra with the same
+move rules, plus hand-made guidance cases. Everything is compiled once per shape."""
+
+from __future__ import annotations
+
+import functools
+import heapq
+import math
+
+import jax
+import jax.numpy as jp
+import numpy as np
+import pytest
+
+from pgf_mjx import astar
+
+N = 24  # random grids are N x N
+N_GRIDS = 256
+RES = 0.25
+REL_TOL = 1e-5
+SQRT2 = math.sqrt(2.0)
+
+field_batch = jax.jit(jax.vmap(astar.distance_field, in_axes=(0, 0, None)))
+field_one = jax.jit(astar.distance_field)
+
+
+def _moves(blocked: np.ndarray, i: int, j: int):
+    """Allowed 8-connected moves from free cell (i, j), in cells: no corner cutting."""
+    h, w = blocked.shape
+    for di in (-1, 0, 1):
+        for dj in (-1, 0, 1):
+            a, b = i + di, j + dj
+            if (di or dj) and 0 <= a < h and 0 <= b < w and not blocked[a, b]:
+                if di and dj and (blocked[i + di, j] or blocked[i, j + dj]):
+                    continue
+                yield (a, b), SQRT2 if di and dj else 1.0
+
+
+def astar_ref(blocked: np.ndarray, start: tuple, goal: tuple) -> float:
+    """Textbook A* (octile heuristic, consistent for these moves); path length in cells, inf if none."""
+    if blocked[start] or blocked[goal]:
+        return math.inf
+
+    def octile(c):
+        di, dj = abs(c[0] - goal[0]), abs(c[1] - goal[1])
+        return max(di, dj) + (SQRT2 - 1.0) * min(di, dj)
+
+    best = {start: 0.0}
+    heap = [(octile(start), 0.0, start)]
+    closed = set()
+    while heap:
+        _, g, c = heapq.heappop(heap)
+        if c == goal:
+            return g
+        if c in closed:
+            continue
+        closed.add(c)
+        for n, cost in _moves(blocked, *c):
+            if g + cost < best.get(n, math.inf):
+                best[n] = g + cost
+                heapq.heappush(heap, (g + cost + octile(n), g + cost, n))
+    return math.inf
+
+
+def dijkstra_ref(blocked: np.ndarray, goal: tuple) -> np.ndarray:
+    """Distance (cells) from every cell to `goal`; inf where none."""
+    dist = np.full(blocked.shape, math.inf)
+    if blocked[goal]:
+        return dist
+    dist[goal] = 0.0
+    heap = [(0.0, goal)]
+    while heap:
+        d, c = heapq.heappop(heap)
+        if d > dist[c]:
+            continue
+        for n, cost in _moves(blocked, *c):
+            if d + cost < dist[n]:
+                dist[n] = d + cost
+                heapq.heappush(heap, (d + cost, n))
+    return dist
+
+
+def to_metres(cells: np.ndarray) -> np.ndarray:
+    return np.where(np.isinf(cells), astar.UNREACHABLE, np.asarray(cells) * RES)
+
+
+def assert_lengths_match(got, ref_cells):
+    ref = to_metres(ref_cells)
+    unreachable = np.isinf(ref_cells)
+    np.testing.assert_array_equal(np.asarray(got)[unreachable], astar.UNREACHABLE)
+    np.testing.assert_array_less(np.abs(got - ref)[~unreachable], REL_TOL * np.maximum(ref, RES)[~unreachable])
+
+
+@pytest.fixture(scope="module")
+def cases():
+    """Random N x N grids (0-40% blocked) with start and goal cells; k % 8 forces some cases."""
+    rng = np.random.default_rng(0)
+    blocked = np.zeros((N_GRIDS, N, N), bool)
+    starts = rng.integers(0, N, (N_GRIDS, 2))
+    goals = rng.integers(0, N, (N_GRIDS, 2))
+    for k in range(N_GRIDS):
+        kind = k % 8
+        blocked[k] = rng.random((N, N)) < (0.0 if kind == 4 else rng.uniform(0.0, 0.4))
+        gi, gj = goals[k]
+        if kind == 0:  # goal cell blocked
+            blocked[k, gi, gj] = True
+        elif kind == 1:  # goal free, its 4 orthogonal neighbours blocked: without corner
+            blocked[k, gi, gj] = False  # cutting, no other cell can reach it
+            for di, dj in ((0, 1), (0, -1), (1, 0), (-1, 0)):
+                if 0 <= gi + di < N and 0 <= gj + dj < N:
+                    blocked[k, gi + di, gj + dj] = True
+            starts[k] = (gi + 2) % N, (gj + 3) % N
+        elif kind == 2:  # start blocked
+            blocked[k, starts[k, 0], starts[k, 1]] = True
+        elif kind == 3 and k % 3 == 0:  # start at the goal
+            starts[k] = goals[k]
+            blocked[k, gi, gj] = False
+        else:
+            blocked[k, starts[k, 0], starts[k, 1]] = False
+            blocked[k, gi, gj] = False
+    fields = np.asarray(field_batch(jp.asarray(blocked), jp.asarray(goals), RES))
+    return blocked, starts, goals, fields
+
+
+def test_path_length_matches_heapq_astar(cases):
+    blocked, starts, goals, fields = cases
+    ref = np.array([astar_ref(b, tuple(s), tuple(g)) for b, s, g in zip(blocked, starts, goals)])
+    got = np.asarray(jax.vmap(astar.path_length)(jp.asarray(fields), jp.asarray(starts)))
+    assert_lengths_match(got, ref)
+    # the sample exercises every regime
+    assert np.isinf(ref).sum() >= 60 and np.isfinite(ref).sum() >= 120
+    assert (ref == 0).sum() >= 5 and (ref > 20).sum() >= 20
+    assert np.all(got[1::8] == astar.UNREACHABLE)  # enclosed goals: corner cutting would escape
+
+
+def test_field_matches_heapq_dijkstra(cases):
+    blocked, _, goals, fields = cases
+    for k in (0, 1, 4, 5, 6, 7, 13, 22):  # includes blocked and enclosed goals, an empty grid
+        assert_lengths_match(fields[k], dijkstra_ref(blocked[k], tuple(goals[k])))
+    assert np.all(fields[0] == astar.UNREACHABLE)
+    assert np.all(np.isfinite(fields)) and fields.dtype == np.float32
+
+
+def test_vmap_equals_single_grid(cases):
+    blocked, _, goals, fields = cases
+    for k in (3, 4, 9):
+        single = field_one(jp.asarray(blocked[k]), jp.asarray(goals[k]), RES)
+        np.testing.assert_array_equal(np.asarray(single), fields[k])
+
+
+def test_few_relaxation_steps():
+    """The straight-run shortcuts keep the loop short (plain 8-neighbour relaxation needs ~N steps
+    on an open grid and more around obstacles)."""
+    solve = jax.jit(astar._solve)
+    open_grid = jp.zeros((N, N), bool)
+    assert int(solve(open_grid, jp.array([0, 0]), RES)[1]) <= 12
+    comb = np.zeros((N, N), bool)
+    comb[2:, 4::8] = True  # walls from the bottom, gaps at the top
+    comb[:-2, 8::8] = True  # walls from the top, gaps at the bottom: a zigzag corridor
+    field, n_steps = solve(jp.asarray(comb), jp.array([0, 0]), RES)
+    assert_lengths_match(np.asarray(field), dijkstra_ref(comb, (0, 0)))
+    assert int(n_steps) <= 40
+
+
+def test_descent_path_is_an_optimal_path(cases):
+    blocked, starts, goals, fields = cases
+    paths = jax.jit(jax.vmap(functools.partial(astar.descent_path, res=RES, n_steps=N * N)))(
+        jp.asarray(fields), jp.asarray(blocked), jp.asarray(starts)
+    )
+    n_checked = 0
+    for b, s, g, f, path in zip(blocked, starts, goals, fields, np.asarray(paths)):
+        assert tuple(path[0]) == tuple(s)
+        if f[tuple(s)] == astar.UNREACHABLE:
+            assert np.all(path == s)  # stays put
+            continue
+        length, cur = 0.0, tuple(s)
+        for nxt in map(tuple, path[1:]):
+            if nxt == cur:
+                assert cur == tuple(g)  # only stalls at the goal
+                continue
+            length += dict(_moves(b, *cur))[nxt]  # KeyError: not an allowed move
+            cur = nxt
+        assert cur == tuple(g)
+        assert abs(length * RES - f[tuple(s)]) <= REL_TOL * max(length * RES, RES)
+        n_checked += 1
+    assert n_checked >= 120
+
+
+def test_waypoint_within_lookahead_and_guidance_finite(cases):
+    blocked, starts, goals, fields = cases
+    rng = np.random.default_rng(1)
+    start_xy = (starts[:, ::-1] + rng.uniform(0.0, 1.0, starts.shape)) * RES  # anywhere in the cell
+    heading = rng.uniform(-np.pi, np.pi, N_GRIDS)
+    wp = jax.jit(jax.vmap(functools.partial(astar.waypoint, res=RES, lookahead=1.5)))
+    w = np.asarray(wp(jp.asarray(fields), jp.asarray(blocked), jp.asarray(start_xy, jp.float32)))
+    v = np.asarray(jax.vmap(astar.guidance)(jp.asarray(start_xy, jp.float32), jp.asarray(heading), jp.asarray(w)))
+    reachable = fields[np.arange(N_GRIDS), starts[:, 0], starts[:, 1]] < astar.UNREACHABLE
+    dist = np.linalg.norm(w - start_xy, axis=-1)
+    assert np.all(dist[reachable] <= 1.5 + 1e-5)
+    np.testing.assert_array_equal(w[~reachable], start_xy[~reachable].astype(np.float32))
+    assert np.all(np.isfinite(v))
+    norms = np.linalg.norm(v, axis=-1)
+    assert np.all(norms[~reachable] == 0.0)
+    np.testing.assert_allclose(norms[reachable & (dist > 1e-3)], 1.0, atol=1e-5)
+    # a waypoint moves along the path: mostly a good stretch ahead, not the start's own cell
+    assert np.mean(dist[reachable & (fields[np.arange(N_GRIDS), starts[:, 0], starts[:, 1]] > 2.0)] > 1.0) > 0.9
+
+
+def _rot(theta: float, v: np.ndarray) -> np.ndarray:
+    """R(-theta) v: world to body frame."""
+    c, s = math.cos(theta), math.sin(theta)
+    return np.array([c * v[0] + s * v[1], -s * v[0] + c * v[1]])
+
+
+def _wall(gap_at_top: bool) -> np.ndarray:
+    """N x N (6 m) arena with a wall at x in [3.0, 3.25] m, open for 1.5 m at one end."""
+    blocked = np.zeros((N, N), bool)
+    if gap_at_top:
+        blocked[:18, 12] = True  # y in [0, 4.5]
+    else:
+        blocked[6:, 12] = True  # y in [1.5, 6]
+    return blocked
+
+
+@pytest.mark.parametrize("gap_at_top", [True, False])
+def test_guidance_goes_around_wall_euclidean_into_it(gap_at_top):
+    blocked = _wall(gap_at_top)
+    y = 2.0 if gap_at_top else 4.0
+    p, goal, heading = np.array([1.5, y]), np.array([4.5, y]), 0.4
+    field = field_one(jp.asarray(blocked), astar.cell_of(jp.asarray(goal), RES, (N, N)), RES)
+    w = np.asarray(astar.waypoint(field, jp.asarray(blocked), jp.asarray(p, jp.float32), RES, goal_xy=jp.asarray(goal)))
+    v_body = np.asarray(astar.guidance(jp.asarray(p), heading, jp.asarray(w)))
+    v = _rot(-heading, v_body)  # back to the world frame
+    side = 1.0 if gap_at_top else -1.0
+    assert side * v[1] > 0.9  # along the wall, towards the gap
+    assert abs(v[0]) < 0.45  # little of it across the wall
+    assert w[0] < 3.0 and np.linalg.norm(w - p) <= 1.5 + 1e-5
+    np.testing.assert_allclose(v_body, _rot(heading, (w - p) / np.linalg.norm(w - p)), atol=1e-6)
+    e = _rot(-heading, np.asarray(astar.euclidean_guidance(jp.asarray(p), heading, jp.asarray(goal))))
+    np.testing.assert_allclose(e, [1.0, 0.0], atol=1e-6)  # straight into the wall
+    assert float(astar.euclidean_distance(jp.asarray(p), jp.asarray(goal))) == pytest.approx(3.0)
+    assert float(astar.path_length(field, astar.cell_of(jp.asarray(p), RES, (N, N)))) > 5.0
+
+
+def test_waypoint_never_jumps_back_behind_wall():
+    """The goal is 1 m away, inside the lookahead, but behind the wall: w* is the last path point of
+    the path's first stretch inside the disc, on the agent's side, not the goal."""
+    blocked = _wall(gap_at_top=True)
+    p, goal = np.array([2.6, 2.0]), np.array([3.6, 2.0])
+    field = field_one(jp.asarray(blocked), astar.cell_of(jp.asarray(goal), RES, (N, N)), RES)
+    w = astar.waypoint(
+        field, jp.asarray(blocked), jp.asarray(p, jp.float32), RES, max_path_cells=N * N, goal_xy=jp.asarray(goal)
+    )
+    w = np.asarray(w)
+    assert w[0] < 3.0 and w[1] > 3.0
+    v = np.asarray(astar.guidance(jp.asarray(p), 0.0, jp.asarray(w)))
+    assert v[1] > 0.9
+
+
+def test_open_space_guidance_is_direction_to_goal():
+    rng = np.random.default_rng(2)
+    k, lookahead = 64, 1.5
+    blocked = jp.zeros((N, N), bool)
+    p = rng.uniform(1.0, N * RES - 1.0, (k, 2))
+    ang = rng.uniform(-np.pi, np.pi, k)
+    goal = p + rng.uniform(0.3, lookahead - 2 * RES, (k, 1)) * np.stack([np.cos(ang), np.sin(ang)], -1)
+    goal_cell = astar.cell_of(jp.asarray(goal, jp.float32), RES, (N, N))
+    heading = rng.uniform(-np.pi, np.pi, k)
+    fields = field_batch(jp.broadcast_to(blocked, (k, N, N)), goal_cell, RES)
+
+    def v_guide(field, p, heading, goal):
+        w = astar.waypoint(field, blocked, p, RES, lookahead=lookahead, goal_xy=goal)
+        return astar.guidance(p, heading, w)
+
+    pj, gj = jp.asarray(p, jp.float32), jp.asarray(goal, jp.float32)
+    got = np.asarray(jax.vmap(v_guide)(fields, pj, jp.asarray(heading), gj))
+    want = np.stack([_rot(t, (g - q) / np.linalg.norm(g - q)) for t, g, q in zip(heading, goal, p)])
+    np.testing.assert_allclose(got, want, atol=1e-5)
+    # the same with the goal at its cell centre and no exact goal given
+    centre = np.asarray(astar.cell_centre(goal_cell, RES))
+    got = np.asarray(jax.vmap(v_guide)(fields, pj, jp.asarray(heading), jp.asarray(centre)))
+    want = np.stack([_rot(t, (g - q) / np.linalg.norm(g - q)) for t, g, q in zip(heading, centre, p)])
+    np.testing.assert_allclose(got, want, atol=1e-5)
+    # in open space the field is the octile distance
+    d = np.abs(np.asarray(goal_cell)[0] - np.indices((N, N)).reshape(2, -1).T)
+    octile = (d.max(-1) + (SQRT2 - 1.0) * d.min(-1)).reshape(N, N) * RES
+    np.testing.assert_allclose(np.asarray(fields[0]), octile, rtol=REL_TOL)
+
+
+def test_guidance_zero_not_nan():
+    p = jp.array([1.0, 2.0])
+    assert np.all(np.asarray(astar.guidance(p, 0.3, p)) == 0.0)
+    assert np.all(np.asarray(jax.grad(lambda q: astar.guidance(q, 0.3, p).sum())(p)) == 0.0)
+    # heading +90 deg (facing +y): a waypoint along +x is to the right, body -y
+    v = astar.guidance(p, np.pi / 2, p + jp.array([2.0, 0.0]))
+    np.testing.assert_allclose(np.asarray(v), [0.0, -1.0], atol=1e-6)
+
+
+def test_cells():
+    cells = jp.array([[0, 0], [3, 7], [N - 1, N - 1]])
+    np.testing.assert_array_equal(np.asarray(astar.cell_of(astar.cell_centre(cells, RES), RES, (N, N))), cells)
+    np.testing.assert_allclose(np.asarray(astar.cell_centre(jp.array([3, 7]), RES)), [1.875, 0.875])
+    np.testing.assert_array_equal(np.asarray(astar.cell_of(jp.array([-1.0, 100.0]), RES, (N, N))), [N - 1, 0])
+    np.testing.assert_array_equal(np.asarray(astar.cell_of(jp.array([1.0, 0.3]), RES, (N, N))), [1, 4])
