@@ -48,6 +48,8 @@ import jax
 import jax.numpy as jp
 from jaxtyping import Array, Bool, Float, Int
 
+from pgf_mjx.grid import cell_centre, cell_of  # noqa: F401  (part of this module's API)
+
 UNREACHABLE = 1e6
 """Distance (m) of blocked cells and of cells with no path to the goal: longer than any path on a
 grid of fewer than 7e5 / res cells (res in m), and never NaN or inf. A potential -D_A* must still
@@ -181,17 +183,6 @@ def distance_field(blocked: Bool[Array, "h w"], goal_cell: Int[Array, "2"], res:
 def path_length(field: Float[Array, "h w"], cell: Int[Array, "... 2"]) -> Float[Array, "..."]:
     """A* path length D_A* (m) from `cell` (row, col) to the field's goal; `UNREACHABLE` if none."""
     return field[cell[..., 0], cell[..., 1]]
-
-
-def cell_of(xy: Float[Array, "... 2"], res: float, shape: tuple[int, int]) -> Int[Array, "... 2"]:
-    """(row, col) int32 of the cell containing world point `xy` (m), clipped into the (H, W) grid."""
-    ij = jp.floor(xy[..., ::-1] / res).astype(jp.int32)
-    return jp.clip(ij, 0, jp.array(shape, jp.int32) - 1)
-
-
-def cell_centre(cell: Int[Array, "... 2"], res: float) -> Float[Array, "... 2"]:
-    """World (x, y) in metres of the centre of cell (row, col)."""
-    return (cell[..., ::-1].astype(jp.float32) + 0.5) * res
 
 
 def descent_path(

@@ -27,6 +27,8 @@ import jax.numpy as jp
 from flax import struct
 from jaxtyping import Array, Bool, Float, Int, Int8
 
+from pgf_mjx.grid import cell_index, cell_of  # noqa: F401  (cell_of is part of this module's API)
+
 UNKNOWN = -1
 FREE = 0
 OCCUPIED = 1
@@ -85,19 +87,6 @@ def ray_body_angles(n_rays: int) -> Float[Array, " k"]:
     return jp.arange(n_rays, dtype=jp.float32) * (2.0 * math.pi / n_rays)
 
 
-def _index(xy: Float[Array, "... 2"], res: float) -> tuple[Int[Array, "..."], Int[Array, "..."]]:
-    """Unclipped (row, col) of the cells holding points `xy`."""
-    col = jp.floor(xy[..., 0] / res).astype(jp.int32)
-    row = jp.floor(xy[..., 1] / res).astype(jp.int32)
-    return row, col
-
-
-def cell_of(xy: Float[Array, "... 2"], res: float, shape: tuple[int, int]) -> Int[Array, "... 2"]:
-    """(row, col) of the cell holding each point, clipped into the grid of `shape`."""
-    row, col = _index(xy, res)
-    return jp.stack([jp.clip(row, 0, shape[0] - 1), jp.clip(col, 0, shape[1] - 1)], axis=-1)
-
-
 def ray_evidence(
     shape: tuple[int, int],
     res: float,
@@ -134,7 +123,7 @@ def ray_evidence(
     t = d[:, None] * jp.linspace(0.0, 1.0, n, dtype=jp.float32)[None]  # (k, n)
     t = t.at[:, -1].add(jp.where(hit, HIT_NUDGE * res, 0.0))
     direction = jp.stack([jp.cos(angles), jp.sin(angles)], axis=-1)  # (k, 2)
-    row, col = _index(origin_xy + t[..., None] * direction[:, None, :], res)  # (k, n) each
+    row, col = cell_index(origin_xy + t[..., None] * direction[:, None, :], res)  # (k, n) each
     # Only the last sample is the hit; the max-scatter lets it win over the free samples that
     # fall in its cell before it (and over other rays crossing that cell).
     last = jp.arange(n) == n - 1
