@@ -23,12 +23,10 @@ from pathlib import Path
 
 
 def _env_for(arena: int, n_layouts: int):
-    from pgf_mjx.config import make_config
+    from pgf_mjx.config import arena_config
     from pgf_mjx.env import PursuitEnv
 
-    if arena == 10:
-        return PursuitEnv(make_config())
-    return PursuitEnv(make_config(arena_size=float(arena), layout_set="eval", n_layouts=n_layouts))
+    return PursuitEnv(arena_config(arena, n_layouts))
 
 
 def _time(fn, *args, repeats: int) -> float:

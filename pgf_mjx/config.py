@@ -95,3 +95,11 @@ def _checked(cls: type, overrides: dict[str, Any]) -> dict[str, Any]:
 def make_config(**overrides: Any) -> EnvConfig:
     """`EnvConfig` with overrides; unknown keys fail loudly."""
     return EnvConfig(**_checked(EnvConfig, overrides))
+
+
+def arena_config(arena_size: float, n_layouts: int = 64, **overrides: Any) -> EnvConfig:
+    """The standard config of an arena size: the fixed training map for 10 m, `n_layouts`
+    evaluation layouts for 15 and 20 m."""
+    if float(arena_size) == 10.0:
+        return make_config(**overrides)
+    return make_config(arena_size=float(arena_size), layout_set="eval", n_layouts=n_layouts, **overrides)

@@ -30,13 +30,10 @@ def main(argv=None) -> None:
     import numpy as np
 
     from pgf_mjx import arena, layout, scripted, wrappers
-    from pgf_mjx.config import make_config
+    from pgf_mjx.config import arena_config
     from pgf_mjx.env import EnvParams, PursuitEnv
 
-    if args.arena == 10:
-        cfg = make_config()
-    else:
-        cfg = make_config(arena_size=float(args.arena), layout_set="eval", n_layouts=args.episodes)
+    cfg = arena_config(args.arena, n_layouts=args.episodes)
     env = PursuitEnv(cfg)
     if args.write_xml:
         print(f"wrote {arena.write_xml(env.bank.layout(0), args.write_xml, cfg.n_pursuers)}")

@@ -129,6 +129,8 @@ class PursuitEnv:
         self._ray_xmat = jp.asarray(mj_data.geom_xmat[self._ray_geoms].reshape(-1, 3, 3), dtype=jp.float32)
         self._wall_xpos = jp.asarray(mj_data.geom_xpos[self.ids.wall_geom], dtype=jp.float32)
         self._collider_offset = jp.asarray(mj_sim.geom_pos[self.ids.pursuer_geom], dtype=jp.float32)
+        self._wall_size = jp.asarray(mj_sim.geom_size[self.ids.wall_geom], dtype=jp.float32)
+        self._pursuer_size = jp.asarray(mj_sim.geom_size[self.ids.pursuer_geom], dtype=jp.float32)
         r = cfg.n_pursuers + 1
         self._v_max = np.full((r,), cfg.pursuer_v_max, dtype=np.float32)
         bodies = np.concatenate([self.ids.pursuer_body, [self.ids.evader_body]])
@@ -294,14 +296,13 @@ class PursuitEnv:
     # -- sensing -------------------------------------------------------------------------------
     def _ray_view(self, layout_index: jax.Array, pose: jax.Array) -> tuple[mjx.Model, mjx.Data]:
         n = self.n_pursuers
-        z = jp.where(self._active[layout_index], arena.OBSTACLE_Z, arena.PARK_Z)
-        obstacles = jp.concatenate([self._centers[layout_index], z[:, None]], axis=-1)
+        obstacle_pos, obstacle_size = physics.obstacle_fields(
+            self._centers[layout_index], self._radii[layout_index], self._active[layout_index]
+        )
         pursuers = jp.concatenate([pose[:n, :2], jp.zeros((n, 1))], axis=-1) + self._collider_offset
-        xpos = jp.concatenate([self._wall_xpos, obstacles, pursuers])
-        size = jp.stack([self._radii[layout_index], jp.full_like(self._radii[layout_index], arena.OBSTACLE_HALF_HEIGHT),
-                         jp.zeros_like(self._radii[layout_index])], axis=-1)
-        m = self.mjx_model.replace(geom_size=self.mjx_model.geom_size.at[self._obstacle_geom].set(size))
-        return lidar.ray_view(m, self._data0, self._ray_geoms, xpos, self._ray_xmat)
+        xpos = jp.concatenate([self._wall_xpos, obstacle_pos, pursuers])
+        size = jp.concatenate([self._wall_size, obstacle_size, self._pursuer_size])
+        return lidar.ray_view(self.mjx_model, self._data0, self._ray_geoms, xpos, self._ray_xmat, size)
 
     def sense(self, layout_index: jax.Array, pose: Float[Array, "r 3"], params: EnvParams) -> Sensors:
         """All sensors of the robots at poses `pose` (pursuers, then the evader) in a layout.

@@ -29,6 +29,8 @@ import jax
 import jax.numpy as jp
 from jaxtyping import Array, Bool, Float
 
+from pgf_mjx.physics import wrap_angle
+
 N_CANDIDATES = 32
 
 
@@ -89,7 +91,7 @@ def evader_action(
     blocked = clearance < cfg.keep_clear + robot_radius
     score = jp.where(blocked & ~jp.all(blocked), -jp.inf, score)
     best = jp.argmax(score)
-    dtheta = jp.clip(jp.mod(ang[best] - heading + math.pi, 2 * math.pi) - math.pi, -max_turn, max_turn)
+    dtheta = jp.clip(wrap_angle(ang[best] - heading), -max_turn, max_turn)
     target_speed = jp.where(threat, v_max, cfg.wander_speed_frac * v_max)
     dv = jp.clip(target_speed - speed, -max_accel, max_accel)
     return jp.stack([dtheta, dv])

@@ -21,6 +21,8 @@ import jax
 import jax.numpy as jp
 from jaxtyping import Array, Bool, Float, Int
 
+from pgf_mjx.physics import wrap_angle  # noqa: F401  (part of this module's API)
+
 UNKNOWN, FREE, OCCUPIED = -1, 0, 1
 
 
@@ -45,11 +47,6 @@ def cell_centres(h: int, w: int, res: float) -> Float[Array, "hw 2"]:
     """World (x, y) of every cell centre in flat (row-major) index order."""
     ii, jj = jp.meshgrid(jp.arange(h), jp.arange(w), indexing="ij")
     return jp.stack([(jj.ravel() + 0.5) * res, (ii.ravel() + 0.5) * res], axis=-1)
-
-
-def wrap_angle(a: Float[Array, "..."]) -> Float[Array, "..."]:
-    """Angle wrapped to [-pi, pi)."""
-    return (a + jp.pi) % (2.0 * jp.pi) - jp.pi
 
 
 def directional_fps(

@@ -35,12 +35,14 @@ def ray_view(
     geom_ids: np.ndarray,
     geom_xpos: Float[Array, "g 3"],
     geom_xmat: Float[Array, "g 3 3"],
+    geom_size: Float[Array, "g 3"],
 ) -> tuple[mjx.Model, mjx.Data]:
-    """`m` and `d` restricted to the geoms `geom_ids` (with world poses `geom_xpos`, `geom_xmat`)
-    for `mjx.ray`, which reads only these fields. Geom ids in results index `geom_ids`."""
+    """`m` and `d` restricted to the geoms `geom_ids` (with world poses `geom_xpos`, `geom_xmat`
+    and sizes `geom_size`) for `mjx.ray`, which reads only these fields. Geom ids in results
+    index `geom_ids`."""
     view = m.replace(
         geom_bodyid=m.geom_bodyid[geom_ids], geom_group=m.geom_group[geom_ids],
-        geom_type=m.geom_type[geom_ids], geom_size=m.geom_size[geom_ids],
+        geom_type=m.geom_type[geom_ids], geom_size=geom_size,
         geom_matid=m.geom_matid[geom_ids], geom_rgba=m.geom_rgba[geom_ids],
     )
     return view, d.replace(geom_xpos=geom_xpos, geom_xmat=geom_xmat)

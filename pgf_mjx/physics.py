@@ -23,6 +23,16 @@ from mujoco import mjx
 from pgf_mjx import arena
 
 
+def obstacle_fields(
+    centers: Float[Array, "n_obs 2"], radii: Float[Array, " n_obs"], active: Bool[Array, " n_obs"]
+) -> tuple[Float[Array, "n_obs 3"], Float[Array, "n_obs 3"]]:
+    """geom_pos and geom_size of a layout's capsule slots; inactive slots parked below the floor."""
+    z = jp.where(active, arena.OBSTACLE_Z, arena.PARK_Z)
+    pos = jp.concatenate([centers, z[:, None]], axis=-1)
+    size = jp.stack([radii, jp.full_like(radii, arena.OBSTACLE_HALF_HEIGHT), jp.zeros_like(radii)], -1)
+    return pos, size
+
+
 def layout_model(
     m: mjx.Model,
     obstacle_geom: jax.Array,
@@ -35,15 +45,18 @@ def layout_model(
     Under `vmap` over layouts this gives a batched `mjx.Model` (one obstacle set per environment),
     as Playground's domain randomisation does. Inactive slots are parked below the floor.
     """
-    z = jp.where(active, arena.OBSTACLE_Z, arena.PARK_Z)
-    pos = jp.concatenate([centers, z[:, None]], axis=-1)
-    size = jp.stack([radii, jp.full_like(radii, arena.OBSTACLE_HALF_HEIGHT), jp.zeros_like(radii)], -1)
+    pos, size = obstacle_fields(centers, radii, active)
     return m.replace(
         geom_pos=m.geom_pos.at[obstacle_geom].set(pos),
         geom_size=m.geom_size.at[obstacle_geom].set(size),
         # the MJX broad phase (max_geom_pairs) culls by bounding radius
         geom_rbound=m.geom_rbound.at[obstacle_geom].set(radii + arena.OBSTACLE_HALF_HEIGHT),
     )
+
+
+def wrap_angle(a: Float[Array, "..."]) -> Float[Array, "..."]:
+    """Angle wrapped to [-pi, pi)."""
+    return jp.mod(a + jp.pi, 2 * jp.pi) - jp.pi
 
 
 def drive(
@@ -57,7 +70,7 @@ def drive(
     """SPEC action model: clipped [dtheta, dv] -> new heading (wrapped to [-pi, pi)) and speed."""
     dtheta = jp.clip(action[:, 0], -max_turn, max_turn)
     dv = jp.clip(action[:, 1], -max_accel, max_accel)
-    new_heading = jp.mod(heading + dtheta + jp.pi, 2 * jp.pi) - jp.pi
+    new_heading = wrap_angle(heading + dtheta)
     new_speed = jp.clip(speed + dv, 0.0, v_max)
     return new_heading, new_speed
 

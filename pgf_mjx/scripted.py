@@ -9,16 +9,12 @@
 
 from __future__ import annotations
 
-import jax
 import jax.numpy as jp
 from jaxtyping import Array, Float
 
 from pgf_mjx import arena
 from pgf_mjx.env import PursuitEnv, State
-
-
-def _wrap(a: jax.Array) -> jax.Array:
-    return jp.mod(a + jp.pi, 2 * jp.pi) - jp.pi
+from pgf_mjx.physics import wrap_angle
 
 
 def steer_towards(
@@ -27,7 +23,7 @@ def steer_towards(
     """Action [dtheta, dv] that turns each pursuer towards `target_heading` and `target_speed`."""
     n = env.n_pursuers
     cfg = env.cfg
-    dtheta = jp.clip(_wrap(target_heading - state.pose[:n, 2]), -cfg.max_turn, cfg.max_turn)
+    dtheta = jp.clip(wrap_angle(target_heading - state.pose[:n, 2]), -cfg.max_turn, cfg.max_turn)
     dv = jp.clip(target_speed - state.speed[:n], -cfg.max_accel, cfg.max_accel)
     return jp.stack([dtheta, dv], axis=-1)
 
