@@ -139,7 +139,14 @@ def select_backend(verbose: bool = True) -> str:
         reason = "mujoco was already imported with it"
     elif requested:
         _matching_pyopengl(requested)
-        import mujoco
+        try:
+            import mujoco
+        except Exception as err:  # a missing GL library fails mujoco's own import (not ImportError)
+            raise RuntimeError(
+                f"importing mujoco with MUJOCO_GL={requested!r} failed ({type(err).__name__}: {err}): "
+                f"{_INSTALL_HINTS.get(requested, 'use egl or osmesa')}, or unset MUJOCO_GL to let "
+                "pgf_mjx.render pick a backend that works"
+            ) from err
 
         bound = _bound_backend(mujoco)
         if bound is None:

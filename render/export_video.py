@@ -79,7 +79,10 @@ def main(argv: list[str] | None = None) -> None:
 
     from pgf_mjx import render
 
-    render.select_backend()  # before pgf_mjx.env imports mujoco
+    try:
+        render.select_backend()  # before pgf_mjx.env imports mujoco
+    except (ValueError, RuntimeError) as err:
+        raise SystemExit(f"export_video: {err}")
 
     import jax
     import numpy as np
@@ -140,7 +143,7 @@ def write_frame(render, renderer, trace, args: argparse.Namespace) -> None:
     image = renderer.frame(trace, t, args.camera)
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     imageio.imwrite(args.out, image)
-    poses = np.round(np.asarray(trace.pose[t]), 3).tolist()
+    poses = [[round(float(v), 3) for v in row] for row in np.asarray(trace.pose[t])]
     print(f"frame t={t} {image.shape[1]}x{image.shape[0]}, mean RGB {np.round(image.reshape(-1, 3).mean(0), 2).tolist()}, "
           f"robot poses {poses}")
     if args.compare is not None:

@@ -1,0 +1,66 @@
+"""Figures of one episode as PNG: trajectories, and the confidence map at capture.
+
+    python render/figures.py --size 20 --seed 0 --out-dir figures/
+    python render/figures.py --size 20 --seed 3 --controller pid --out-dir figures/
+
+Writes `<out-dir>/trajectory_s<size>_l<layout>_seed<seed>.png` (obstacles, pursuer paths with
+start circles and end triangles, the evader's path ending in a star) and, when the rollout carries
+a confidence map (the guidance layer: `--controller pid`, or a checkpoint once the trainer lands),
+`confidence_...png` of the map at capture. Without one it says so and writes no confidence figure.
+The episode is the one `render/export_video.py` renders for the same arguments.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+
+
+def main(argv: list[str] | None = None) -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--checkpoint", default=None, help="trained policy (arrives with the trainer, issue 5)")
+    p.add_argument("--controller", default="search", choices=["search", "pid"])
+    p.add_argument("--size", type=int, default=20, choices=[10, 15, 20], help="arena side, metres")
+    p.add_argument("--layout", type=int, default=0, help="evaluation layout index (15/20 m arenas)")
+    p.add_argument("--seed", type=int, default=0, help="episode seed (spawn, headings, evader noise)")
+    p.add_argument("--steps", type=int, default=512, help="control steps at most (stops at capture)")
+    p.add_argument("--out-dir", default="figures", help="folder for the PNGs")
+    args = p.parse_args(argv)
+    if args.size == 10 and args.layout != 0:
+        raise SystemExit("figures: --size 10 is the fixed training map: --layout must be 0")
+    if args.layout < 0:
+        raise SystemExit(f"figures: --layout must be >= 0, got {args.layout}")
+    os.environ.setdefault("XLA_FLAGS", "--xla_cpu_enable_concurrency_optimized_scheduler=false")
+
+    import jax
+
+    from pgf_mjx import layout, render
+    from pgf_mjx.config import arena_config
+    from pgf_mjx.env import PursuitEnv
+
+    layouts = None if args.size == 10 else [layout.eval_layouts(float(args.size), args.layout + 1)[args.layout]]
+    env = PursuitEnv(arena_config(args.size, n_layouts=1), layouts=layouts)
+    try:
+        rollout_env, policy = render.make_policy(env, args.controller, args.checkpoint)
+        trace = render.record(rollout_env, policy, jax.random.PRNGKey(args.seed), args.steps)
+    except (ValueError, RuntimeError) as err:
+        raise SystemExit(f"figures: {err}")
+    stem = f"s{args.size}_l{args.layout}_seed{args.seed}"
+    who = args.controller if args.checkpoint is None else Path(args.checkpoint).name
+    capture = trace.capture_step()
+    outcome = f"captured at step {capture}" if capture is not None else f"not captured in {trace.length()} steps"
+    title = f"{args.size}x{args.size} m, layout {args.layout}, seed {args.seed}, {who}: {outcome}"
+    out = Path(args.out_dir)
+    print(f"wrote {render.save_figure(render.trajectory_figure(env, trace, title), out / f'trajectory_{stem}.png')}")
+    if trace.confidence is None:
+        print(f"no confidence figure: the {who} rollout carries no confidence map (it comes from the "
+              "guidance layer; use --controller pid once pgf_mjx.pgf exists)")
+    else:
+        fig = render.confidence_figure(env, trace)
+        print(f"wrote {render.save_figure(fig, out / f'confidence_{stem}.png')}")
+
+
+if __name__ == "__main__":
+    sys.exit(main())
