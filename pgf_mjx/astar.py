@@ -114,9 +114,13 @@ def _run_length(ok: Bool[Array, "h w"], di: int, dj: int) -> Int[Array, "h w"]:
 
 
 def _solve(
-    blocked: Bool[Array, "h w"], goal_cell: Int[Array, "2"], res: float
+    blocked: Bool[Array, "h w"], goal_cell: Int[Array, "2"], res: float, active: Bool[Array, ""] | None = None
 ) -> tuple[Float[Array, "h w"], Int[Array, ""]]:
-    """`distance_field` and the number of relaxation steps it ran (the last check found no change)."""
+    """`distance_field` and the number of relaxation steps it ran (the last check found no change).
+
+    With `active` False the loop runs no step (the result is then only the goal cell at 0, to be
+    discarded by the caller): under `vmap` the while loop runs as long as its slowest element, so
+    grids that need no new field cost nothing when no grid of the batch needs one."""
     h, w = blocked.shape
     straight, diagonal = _pell_units(h * w)
     free = ~blocked
@@ -159,25 +163,29 @@ def _solve(
         _, _, changed, n_steps = carry
         return changed & (n_steps < h * w)
 
-    init = (d0, runs, jp.array(True), jp.array(0))
+    init = (d0, runs, jp.array(True) if active is None else jp.asarray(active, bool), jp.array(0))
     d, _, _, n_steps = jax.lax.while_loop(not_done, check, init)
     metres = d.astype(jp.float32) * (res / straight)
     return jp.where(d >= _BIG, UNREACHABLE, metres).astype(jp.float32), n_steps
 
 
-def distance_field(blocked: Bool[Array, "h w"], goal_cell: Int[Array, "2"], res: float) -> Float[Array, "h w"]:
+def distance_field(
+    blocked: Bool[Array, "h w"], goal_cell: Int[Array, "2"], res: float, active: Bool[Array, ""] | None = None
+) -> Float[Array, "h w"]:
     """Exact shortest 8-connected path length (m) from every cell to `goal_cell`.
 
     Args:
       blocked: (H, W) occupancy, True = occupied.
       goal_cell: (2,) int (row, col) of the goal, e.g. from `cell_of`.
       res: cell size in metres.
+      active: optional traced flag; False skips the relaxation (see `_solve`): the result is then
+        meaningless and the caller keeps its cached field (`jp.where(active, new, cached)`).
     Returns:
       (H, W) float32 distances; `UNREACHABLE` for blocked cells and cells with no path. If the goal
       cell is blocked (or outside the grid) every cell is `UNREACHABLE`: the caller should pick a
       free goal cell (the frontier allocator's sub-goals are free cells).
     """
-    return _solve(blocked, goal_cell, res)[0]
+    return _solve(blocked, goal_cell, res, active)[0]
 
 
 def path_length(field: Float[Array, "h w"], cell: Int[Array, "... 2"]) -> Float[Array, "..."]:
@@ -261,13 +269,33 @@ def waypoint(
     """
     start = cell_of(start_xy, res, field.shape)
     cells = descent_path(field, blocked, start, res, max_path_cells)
+    return lookahead_point(field, cells, start_xy, res, lookahead, goal_xy)
+
+
+def path_points(
+    field: Float[Array, "h w"], cells: Int[Array, "p 2"], res: float, goal_xy: Float[Array, "2"] | None = None
+) -> Float[Array, "p 2"]:
+    """World points of a `descent_path`: cell centres, the goal cell's replaced by `goal_xy`."""
     pts = cell_centre(cells, res)
     if goal_xy is not None:
         pts = jp.where((path_length(field, cells) == 0.0)[:, None], goal_xy, pts)
+    return pts
+
+
+def lookahead_point(
+    field: Float[Array, "h w"],
+    cells: Int[Array, "p 2"],
+    start_xy: Float[Array, "2"],
+    res: float,
+    lookahead: float = 1.5,
+    goal_xy: Float[Array, "2"] | None = None,
+) -> Float[Array, "2"]:
+    """w* of `waypoint` from an already computed `descent_path` `cells` (row 0 the start's cell)."""
+    pts = path_points(field, cells, res, goal_xy)
     inside = jp.linalg.norm(pts - start_xy, axis=-1) <= lookahead
     n_inside = jp.sum(jp.cumprod(inside))  # length of the first stretch inside the disc
     w_star = pts[jp.maximum(n_inside - 1, 0)]
-    return jp.where(path_length(field, start) < UNREACHABLE, w_star, start_xy)
+    return jp.where(path_length(field, cells[0]) < UNREACHABLE, w_star, start_xy)
 
 
 def guidance(

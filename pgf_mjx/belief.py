@@ -243,7 +243,8 @@ def update(
     fov_half_angle: float = math.pi,
     fov_free: bool = False,
     n_samples: int | None = None,
-) -> BeliefState:
+    with_seen: bool = False,
+) -> BeliefState | tuple[BeliefState, Bool[Array, "n h w"]]:
     """One sensing step of the whole team.
 
     Every agent updates its map from its own wall lidar (`ray_update`; rays at world angles
@@ -266,9 +267,10 @@ def update(
         fov_half_angle: FOV sector half-angle, radians (static).
         fov_free: also mark the FOV cells free in the maps (`fov_update`); static.
         n_samples: samples per lidar ray; default `n_ray_samples(max_range, state.res)`.
+        with_seen: also return each agent's FOV mask of this step (static).
 
     Returns:
-        The updated `BeliefState`.
+        The updated `BeliefState`; with `with_seen`, also the (n, h, w) per-agent FOV masks.
     """
     shape = state.team.shape
     res = state.res
@@ -290,12 +292,13 @@ def update(
     if fused:
         belief = jp.broadcast_to(team, belief.shape)
         confidence = jp.broadcast_to(jp.max(confidence, axis=0), confidence.shape)
-    return state.replace(
+    new = state.replace(
         belief=belief,
         team=team,
         confidence=confidence,
         observed=state.observed | jp.any(seen_fov, axis=0),
     )
+    return (new, seen_fov) if with_seen else new
 
 
 def coverage(state: BeliefState, free_mask: Bool[Array, "h w"]) -> Float[Array, ""]:

@@ -345,6 +345,20 @@ class PursuitEnv:
             evader_clearance=jp.minimum(static[k + n :], cfg.lidar_range),
         )
 
+    def static_rays(
+        self, layout_index: jax.Array, pose: Float[Array, "r 3"], n_rays: int
+    ) -> Float[Array, "n k"]:
+        """Distances (m, capped at the lidar range) of `n_rays` static-geometry rays per pursuer at
+        body angles 2 pi k / n_rays (ray 0 along the heading), cast like the wall lidar: a denser
+        scan for the PGF layer's belief map (the 8 lidar rays are every n_rays / 8-th of them)."""
+        m, d = self._ray_view(layout_index, pose)
+        n = self.n_pursuers
+        ang = pose[:n, 2:3] + jp.arange(n_rays) * (2 * math.pi / n_rays)
+        vec = jp.stack([jp.cos(ang), jp.sin(ang), jp.zeros_like(ang)], axis=-1).reshape(-1, 3)
+        pnt = jp.repeat(lidar.at_sensor_height(pose[:n, :2]), n_rays, axis=0)
+        dist = lidar.static_distance(m, d, pnt, vec, max_range=jp.inf)
+        return jp.minimum(dist, self.cfg.lidar_range).reshape(n, n_rays)
+
     # -- physics-only floor (benchmarks) -------------------------------------------------------
     def physics_step(self, state: State) -> State:
         """The MJX substeps of one control step alone: every robot keeps its heading and speed (no

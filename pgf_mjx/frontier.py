@@ -270,6 +270,7 @@ def allocate(
     suppression: bool = True,
     lock_radius: float = 1.0,
     relax: bool = True,
+    frontier: Bool[Array, "h w"] | None = None,
 ) -> tuple[Float[Array, "n 2"], Bool[Array, " n"]]:
     """Event-triggered Directional Frontier Allocation for the requesting agents.
 
@@ -287,6 +288,8 @@ def allocate(
       locked_goals: (N, 2) current sub-goals; locked: (N,) whether each one is held.
       k: number of candidates (static).
       v_max: agent speed for the travel-time term.
+      frontier: optional (H, W) candidate cells to use instead of `frontier_mask(belief)` (the
+        PGF layer falls back to stale cells once the frontier is exhausted).
     Returns:
       new_goals (N, 2): the assigned candidate where `got`, else `locked_goals` unchanged;
       got (N,): requester that received a goal (False for non-requesters, and for requesters
@@ -297,7 +300,7 @@ def allocate(
     owners = locked.astype(bool) & ~requesting
     d2 = jp.sum((cell_centres(h, w, res)[:, None, :] - locked_goals[None, :, :]) ** 2, axis=-1)
     reserved = ((d2 < lock_radius**2) & owners[None, :]).any(-1).reshape(h, w)
-    frontier = frontier_mask(belief) & ~reserved
+    frontier = (frontier_mask(belief) if frontier is None else frontier.astype(bool)) & ~reserved
     goals, valid = directional_fps(
         frontier, res, agent_xy, requesting, k, suppression=suppression, relax=relax
     )

@@ -33,6 +33,14 @@ class HFSMConfig:
     sweep_steps: int = 15  # step limit of a Local Sweep
     lkp_expiry: int = 25  # steps (5 s) an unseen LKP stays valid
     lkp_reached: float = 0.5  # m: reaching the LKP without seeing the target invalidates it
+    # Pursuit sub-goals lead the target (project choice): the team estimates the target's velocity
+    # from consecutive sightings, dead-reckons the LKP, and each pursuer aims where the target will
+    # be when it could get there (time-to-go = distance / pursuer_speed, at most lead_max s), so
+    # pursuers coming from different sides converge instead of trailing it. lead_max = 0: plain
+    # target / LKP.
+    lead_max: float = 2.0  # s
+    pursuer_speed: float = 1.2  # m/s, for the time-to-go
+    control_dt: float = 0.2  # s
 
 
 @struct.dataclass
@@ -45,6 +53,7 @@ class HFSMState:
     lkp: Float[Array, " 2"]  # team's last known target position
     lkp_age: Int[Array, ""]  # steps since the target was last seen
     lkp_valid: Bool[Array, ""]
+    lkp_velocity: Float[Array, " 2"]  # estimated target velocity at the last sighting (m/s)
 
     @property
     def requesting(self) -> Bool[Array, " n"]:
@@ -57,7 +66,7 @@ def init_hfsm(agent_xy: Float[Array, "n 2"]) -> HFSMState:
     return HFSMState(
         mode=jp.full((n,), EXPLORATION, jp.int32), phase=jp.full((n,), ASSIGN, jp.int32),
         subgoal=agent_xy, explore_goal=agent_xy, sweep_count=jp.zeros((n,), jp.int32),
-        lkp=jp.zeros((2,)), lkp_age=jp.int32(0), lkp_valid=jp.bool_(False),
+        lkp=jp.zeros((2,)), lkp_age=jp.int32(0), lkp_valid=jp.bool_(False), lkp_velocity=jp.zeros((2,)),
     )
 
 
@@ -70,6 +79,11 @@ def update_target_memory(
 ) -> HFSMState:
     """Refreshes the LKP and the top-level mode from this step's detections."""
     seen = jp.any(target_visible)
+    # velocity from two consecutive sightings (smoothed); unknown (0) after a gap
+    consecutive = seen & h.lkp_valid & (h.lkp_age == 0)
+    measured = (target_xy - h.lkp) / cfg.control_dt
+    velocity = jp.where(consecutive, 0.5 * (h.lkp_velocity + measured), jp.where(seen, 0.0, h.lkp_velocity))
+    velocity = jp.where(seen & ~consecutive & h.lkp_valid, h.lkp_velocity, velocity)
     age = jp.where(seen, 0, h.lkp_age + 1)
     lkp = jp.where(seen, target_xy, h.lkp)
     reached = jp.any(jp.linalg.norm(agent_xy - lkp, axis=-1) < cfg.lkp_reached)
@@ -78,8 +92,13 @@ def update_target_memory(
     mode = jp.where(pursuit, PURSUIT, EXPLORATION) * jp.ones_like(h.mode)
     # a lock does not survive a pursuit: back in Exploration the agent requests anew
     phase = jp.where(mode == PURSUIT, ASSIGN, h.phase)
-    subgoal = jp.where(pursuit, jp.broadcast_to(lkp, h.subgoal.shape), h.subgoal)
-    return h.replace(mode=mode, phase=phase, subgoal=subgoal, lkp=lkp, lkp_age=age, lkp_valid=valid)
+    estimate = lkp + velocity * (age * cfg.control_dt)
+    lead = jp.clip(jp.linalg.norm(agent_xy - estimate, axis=-1) / cfg.pursuer_speed, 0.0, cfg.lead_max)
+    aim = estimate + velocity * lead[:, None]
+    subgoal = jp.where(pursuit, aim, h.subgoal)
+    return h.replace(
+        mode=mode, phase=phase, subgoal=subgoal, lkp=lkp, lkp_age=age, lkp_valid=valid, lkp_velocity=velocity
+    )
 
 
 def update_exploration(

@@ -27,19 +27,22 @@ class AutoResetWrapper:
         return self.env.reset(key, params)
 
     def step(self, state: State, action: jax.Array) -> State:
-        nxt = self.env.advance(state, action)
+        return self.env.observe(self.restart(self.env.advance(state, action)))
+
+    def restart(self, nxt: State) -> State:
+        """`nxt` (an advanced, not yet sensed state) with ended episodes replaced by fresh spawns,
+        still unsensed: the caller senses once (`env.observe`)."""
         key, k_reset = jax.random.split(nxt.key)
         fresh = self.env.spawn(k_reset, nxt.params)
         pick = lambda a, b: jp.where(nxt.done, a, b)  # noqa: E731
         # Only the small fields are chosen: `advance` rewrites the MJX data's qpos, qvel and applied
         # forces from pose and speed every step, so the ended episode's data serves the next one.
         # The choice comes before sensing, so a step casts its rays once either way.
-        merged = nxt.replace(
+        return nxt.replace(
             pose=pick(fresh.pose, nxt.pose), speed=pick(fresh.speed, nxt.speed),
             layout=pick(fresh.layout, nxt.layout), step=pick(fresh.step, nxt.step),
             key=pick(fresh.key, key),
         )
-        return self.env.observe(merged)
 
     def __getattr__(self, name):
         return getattr(self.env, name)

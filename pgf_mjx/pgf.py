@@ -1,0 +1,493 @@
+"""The PGF layer on top of the simulator: belief maps, HFSM, Directional Frontier Allocation, cached
+A* guidance, composite reward and the per-pursuer observation, all in one jitted, vmappable step.
+
+`PGFEnv(env, cfg)` wraps a `PursuitEnv` and keeps its API (`reset(key)`, `step(state, action)`,
+pure and unbatched; agents on the leading axis). One step:
+
+1. the simulator advances (`PursuitEnv.advance`); with `auto_reset`, ended episodes are replaced
+   by fresh spawns before the one sensing pass (`AutoResetWrapper.restart`), as in Brax;
+2. sensing updates the belief maps (lidar rays, FOV; `belief.update`), the LKP memory and mode
+   (`hfsm.update_target_memory`), then the requesting agents get sub-goals from the allocator
+   (`frontier.allocate`, matched jointly) and the Exploration sub-FSM advances; in Local Sweep the
+   sub-goal is the nearest not-yet-observed cell near the locked goal (greedy coverage);
+3. planning: each agent's distance field to its sub-goal (`astar.distance_field`, exact) is
+   recomputed every `replan_every` steps and whenever the sub-goal moves to another cell, and
+   cached in between. The path and the waypoint w* are read off the cached field every step
+   (steepest descent from the agent's current cell), so they always start where the agent is;
+4. reward: Phi = -D_A* looked up in the field of the step's (new) sub-goal at both the old and the
+   new position, so gamma Phi(s') - Phi(s) is exact and uses the new goal for both values when the
+   sub-goal switched; on the step that ends an episode (whose field belongs to the next episode
+   under auto-reset) the previous field is used for both;
+5. the observation (`observation.table`).
+
+Unknown cells are planned through as free (optimistic A*); an occupied cell is one a lidar ray hit.
+The agent's own cell and its goal cell are always planned as free. Where no path exists (the
+field is `UNREACHABLE` at the agent) the guidance falls back to the straight line and the
+potential term of that step is 0, so a reachability flip never pays a 60 m jump.
+
+Guidance switches (`PGFConfig.guidance`): "astar" (PGF), "euclidean" (straight-line distance and
+direction, obstacles ignored; no distance fields are computed), "none" (Vanilla MAPPO: v_guide,
+D and the sub-goal slots are zero, no potential or alignment reward).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Any
+
+import jax
+import jax.numpy as jp
+import numpy as np
+from flax import struct
+from jaxtyping import Array, Bool, Float, Int
+
+from pgf_mjx import astar, belief, curriculum, frontier, hfsm, layout, observation, reward
+from pgf_mjx.config import _checked
+from pgf_mjx.env import PursuitEnv, State
+from pgf_mjx.grid import cell_centre, cell_of
+from pgf_mjx.physics import wrap_angle
+from pgf_mjx.wrappers import AutoResetWrapper
+
+GUIDANCE = ("astar", "euclidean", "none")
+ALLOCATORS = ("dfa", "greedy")
+
+
+@dataclasses.dataclass(frozen=True)
+class PGFConfig:
+    """Static configuration of the PGF layer (changing it recompiles the step)."""
+
+    res: float = 0.25  # belief / planning cell side (m): 40x40 cells on 10x10, 80x80 on 20x20
+    fused: bool = True  # teammates share one map (the paper's central allocator implies it)
+    replan_every: int = 3  # k: steps between distance-field refreshes of an unchanged goal cell
+    lookahead: float = 1.5  # d_lookahead (m)
+    path_cells: int = 12  # path steps read off the field each step (>= lookahead / res + 2)
+    n_candidates: int | None = None  # K; None = 2 N
+    suppression: bool = True  # 45 deg sector suppression (False: the "w/o Angle Suppression" ablation)
+    suppress_angle: float = math.pi / 4
+    w_angle: float = 2.0
+    lock_radius: float = 1.0  # frontier cells this close to a teammate's locked goal are excluded
+    allocator: str = "dfa"  # "dfa": Directional Frontier Allocation; "greedy": nearest frontier cell
+    guidance: str = "astar"  # "astar", "euclidean" or "none"
+    stale_confidence: float = 0.5  # once no frontier is left, free cells below this confidence are searched again
+    sweep_radius: float = 2.0  # Local Sweep covers the unobserved cells this close to the locked goal
+    map_rays: int = 32  # static rays per pursuer for the belief map and FOV occlusion (0: the 8 lidar rays)
+    fov_free: bool = True  # the FOV disc marks cells free in the maps
+    confidence_decay: float = 0.99
+    stage: int = curriculum.N_STAGES - 1  # curriculum stage of `reset` (0-based; last = evaluation)
+    auto_reset: bool = False  # Brax-style auto-reset inside `step` (for learners)
+    hfsm: hfsm.HFSMConfig = hfsm.HFSMConfig()
+    reward: reward.RewardConfig = reward.RewardConfig()
+
+    def __post_init__(self):
+        if self.guidance not in GUIDANCE:
+            raise ValueError(f"guidance must be one of {GUIDANCE}, got {self.guidance!r}")
+        if self.allocator not in ALLOCATORS:
+            raise ValueError(f"allocator must be one of {ALLOCATORS}, got {self.allocator!r}")
+        if not self.res > 0:
+            raise ValueError(f"res must be > 0 (m), got {self.res}")
+        if self.replan_every < 1:
+            raise ValueError(f"replan_every must be >= 1, got {self.replan_every}")
+        if self.path_cells < self.lookahead / self.res + 2:
+            raise ValueError(
+                f"path_cells={self.path_cells} cannot reach the {self.lookahead} m lookahead at "
+                f"res={self.res}; use path_cells >= {math.ceil(self.lookahead / self.res + 2)}"
+            )
+        if self.map_rays != 0 and self.map_rays < 8:
+            raise ValueError(f"map_rays must be 0 (use the 8 lidar rays) or >= 8, got {self.map_rays}")
+        if self.n_candidates is not None and self.n_candidates < 1:
+            raise ValueError(f"n_candidates must be >= 1 or None (2 N), got {self.n_candidates}")
+        if not 0 <= self.stage < curriculum.N_STAGES:
+            raise ValueError(f"stage must be in [0, {curriculum.N_STAGES - 1}], got {self.stage}")
+
+
+def make_pgf_config(**overrides: Any) -> PGFConfig:
+    """`PGFConfig` with overrides; unknown keys fail with the list of valid ones."""
+    return PGFConfig(**_checked(PGFConfig, overrides))
+
+
+@struct.dataclass
+class Layer:
+    """Everything the PGF layer remembers between steps, per pursuer."""
+
+    belief: belief.BeliefState
+    hfsm: hfsm.HFSMState
+    field: Float[Array, "n h w"]  # cached distance field to `plan_goal` (m); zeros without A*
+    plan_goal: Float[Array, "n 2"]  # the sub-goal the field is rooted at
+    plan_age: Int[Array, " n"]  # steps since the field was computed
+    path: Float[Array, "n p 2"]  # A* path from the agent's cell (world xy), read off the field
+    waypoint: Float[Array, "n 2"]  # w*
+    v_guide: Float[Array, "n 2"]  # body frame, unit (0 with guidance "none")
+    guide_world: Float[Array, "n 2"]  # the same direction in the world frame
+    distance: Float[Array, " n"]  # D to the sub-goal (A* or Euclidean, m; 0 with "none")
+    reachable: Bool[Array, " n"]  # a path from the agent's cell to its sub-goal exists
+    prev_action: Float[Array, "n 2"]
+
+
+@struct.dataclass
+class PGFState:
+    env: State
+    layer: Layer
+    stage: Int[Array, ""]  # curriculum stage index (runtime)
+    obs: Float[Array, "n obs"]
+    reward: Float[Array, " n"]
+    info: dict  # "reward/<name>" (n,), "coverage", "new_cells" (team), "pursuit" (fraction)
+
+    # shortcuts for readers and renderers
+    @property
+    def belief(self) -> belief.BeliefState:
+        return self.layer.belief
+
+    @property
+    def hfsm(self) -> hfsm.HFSMState:
+        return self.layer.hfsm
+
+    @property
+    def path(self) -> Float[Array, "n p 2"]:
+        return self.layer.path
+
+    @property
+    def waypoint(self) -> Float[Array, "n 2"]:
+        return self.layer.waypoint
+
+    @property
+    def done(self) -> Bool[Array, ""]:
+        return self.env.done
+
+
+def _body(heading: Float[Array, " n"], vec: Float[Array, "n 2"]) -> Float[Array, "n 2"]:
+    """World-frame vectors rotated into each agent's body frame (x forward, y left)."""
+    c, s = jp.cos(heading), jp.sin(heading)
+    return jp.stack([c * vec[:, 0] + s * vec[:, 1], -s * vec[:, 0] + c * vec[:, 1]], axis=-1)
+
+
+def _unit(vec: Float[Array, "n 2"]) -> Float[Array, "n 2"]:
+    sq = jp.sum(vec**2, axis=-1, keepdims=True)
+    ok = sq > 1e-12
+    return jp.where(ok, vec * jax.lax.rsqrt(jp.where(ok, sq, 1.0)), 0.0)
+
+
+class PGFEnv:
+    """A `PursuitEnv` with the PGF layer; see the module docstring.
+
+    Args:
+      env: the simulator.
+      cfg: PGF layer configuration.
+    """
+
+    def __init__(self, env: PursuitEnv, cfg: PGFConfig = PGFConfig()):
+        self.env = env
+        self.cfg = cfg
+        self._auto = AutoResetWrapper(env)
+        n = env.n_pursuers
+        self.shape = belief.grid_shape(env.cfg.arena_size, cfg.res)
+        self.k = 2 * n if cfg.n_candidates is None else cfg.n_candidates
+        free = [layout.free_space_grid(env.bank.layout(i), 0.0, cfg.res) for i in range(env.n_layouts)]
+        self._free = jp.asarray(np.stack(free))  # (layouts, h, w) true free cells, for coverage
+        ys = (np.arange(self.shape[0]) + 0.5) * cfg.res
+        xs = (np.arange(self.shape[1]) + 0.5) * cfg.res
+        self._centres = jp.asarray(np.stack(np.meshgrid(xs, ys), axis=-1), dtype=jp.float32)  # (h, w, 2)
+
+    @property
+    def n_pursuers(self) -> int:
+        return self.env.n_pursuers
+
+    @property
+    def observation_size(self) -> int:
+        return observation.size(self.n_pursuers)
+
+    @property
+    def action_size(self) -> int:
+        return self.env.action_size
+
+    def free_mask(self, layout_index: jax.Array) -> Bool[Array, "h w"]:
+        """Cells of the layout whose centre is not inside an obstacle (coverage denominator)."""
+        return self._free[layout_index]
+
+    # -- API -----------------------------------------------------------------------------------
+    def reset(self, key: jax.Array, stage: jax.Array | int | None = None) -> PGFState:
+        """A new episode at curriculum stage `stage` (default `cfg.stage`): its R_fov and evader
+        speed become the env's runtime parameters."""
+        stage = jp.int32(self.cfg.stage if stage is None else stage)
+        es = self.env.reset(key, curriculum.stage(stage).env_params())
+        return self._start(es, stage)
+
+    def reset_to(self, layout_index, pose, key=None, stage: jax.Array | int | None = None) -> PGFState:
+        """A scripted start (see `PursuitEnv.reset_to`)."""
+        stage = jp.int32(self.cfg.stage if stage is None else stage)
+        es = self.env.reset_to(layout_index, pose, key, curriculum.stage(stage).env_params())
+        return self._start(es, stage)
+
+    def with_stage(self, state: PGFState, stage: jax.Array | int) -> PGFState:
+        """`state` moved to curriculum stage `stage` (runtime data: nothing recompiles)."""
+        stage = jp.int32(stage)
+        return state.replace(stage=stage, env=state.env.replace(params=curriculum.stage(stage).env_params()))
+
+    def _start(self, es: State, stage: Int[Array, ""]) -> PGFState:
+        layer, _ = self._update(self._fresh(es), es)
+        n = self.n_pursuers
+        zeros = jp.zeros((n,))
+        info = {f"reward/{name}": zeros for name in self._term_names()}
+        info.update(coverage=self._coverage(layer, es), new_cells=jp.float32(0.0), pursuit=jp.float32(0.0))
+        return PGFState(env=es, layer=layer, stage=stage, obs=self._observe(layer, es), reward=zeros, info=info)
+
+    def step(self, state: PGFState, action: Float[Array, "n 2"]) -> PGFState:
+        """One control step of the simulator and the layer, with the step's reward."""
+        n = self.n_pursuers
+        action = jp.asarray(action, jp.float32)
+        before = state.env
+        nxt = self.env.advance(before, action)  # the episode's own next state (pre-reset)
+        done = nxt.done
+        es = self._auto.restart(nxt) if self.cfg.auto_reset else nxt
+        es = self.env.observe(es)
+        fresh = es.step == 0
+        prev = jax.tree.map(lambda a, b: jp.where(fresh, a, b), self._fresh(es), state.layer)
+        layer, seen = self._update(prev, es)
+        layer = layer.replace(prev_action=action)
+
+        # reward of the transition before -> nxt
+        old_xy, new_xy = before.pose[:n, :2], nxt.pose[:n, :2]
+        field = jp.where(done, state.layer.field, layer.field)
+        goal = jp.where(done, state.layer.hfsm.subgoal, layer.hfsm.subgoal)
+        phi, phi_next, ok = self._potentials(field, goal, old_xy, new_xy)
+        new_cells = jp.sum(seen & ~state.layer.belief.observed[None], axis=(1, 2)).astype(jp.float32)
+        new_cells = jp.where(done | fresh, 0.0, new_cells)
+        h0 = state.layer.hfsm
+        exploring = h0.mode == hfsm.EXPLORATION
+        same_goal = jp.all(layer.hfsm.subgoal == h0.subgoal, axis=-1) & ~done
+        progress = jp.linalg.norm(old_xy - h0.subgoal, axis=-1) - jp.linalg.norm(new_xy - h0.subgoal, axis=-1)
+        stage = curriculum.stage(state.stage)
+        named = reward.terms(
+            stage, self.cfg.reward,
+            captured=nxt.terminated,
+            episode_collisions=nxt.metrics.episode_collisions,
+            collided=nxt.metrics.collisions > 0,
+            speed=nxt.speed[:n],
+            phi=jp.where(ok, phi, 0.0),
+            phi_next=jp.where(ok, phi_next, 0.0),
+            v_guide=_body(nxt.pose[:n, 2], state.layer.guide_world),
+            exploring=exploring,
+            new_cells=new_cells,
+            goal_progress=jp.where(same_goal, progress, 0.0),
+        )
+        if self.cfg.guidance == "none":
+            named = {**named, "potential": jp.zeros((n,)), "align": jp.zeros((n,))}
+        info = {f"reward/{k}": v for k, v in named.items()}
+        info.update(
+            coverage=self._coverage(layer, es),
+            new_cells=jp.where(done | fresh, 0.0, jp.sum(layer.belief.observed & ~state.layer.belief.observed)).astype(jp.float32),
+            pursuit=jp.mean((layer.hfsm.mode == hfsm.PURSUIT).astype(jp.float32)),
+        )
+        return PGFState(
+            env=es, layer=layer, stage=state.stage, obs=self._observe(layer, es),
+            reward=reward.total(named), info=info,
+        )
+
+    # -- the layer -----------------------------------------------------------------------------
+    def _term_names(self) -> tuple[str, ...]:
+        return ("time", "capture", "collision", "static", "potential", "align", "explore")
+
+    def _fresh(self, es: State) -> Layer:
+        n = self.n_pursuers
+        xy = es.pose[:n, :2]
+        return Layer(
+            belief=belief.init_belief(n, self.env.cfg.arena_size, self.cfg.res),
+            hfsm=hfsm.init_hfsm(xy),
+            field=jp.zeros((n, *self.shape), jp.float32),
+            plan_goal=xy,
+            # a fresh layer has no field yet: the first update plans for everyone
+            plan_age=jp.full((n,), self.cfg.replan_every, jp.int32),
+            path=jp.broadcast_to(xy[:, None], (n, self.cfg.path_cells + 1, 2)),
+            waypoint=xy, v_guide=jp.zeros((n, 2)), guide_world=jp.zeros((n, 2)),
+            distance=jp.zeros((n,)), reachable=jp.ones((n,), bool), prev_action=jp.zeros((n, 2)),
+        )
+
+    def _update(self, layer: Layer, es: State) -> tuple[Layer, Bool[Array, "n h w"]]:
+        """Sensing, memory, allocation, sub-FSM and planning at the (sensed) state `es`."""
+        cfg, ecfg = self.cfg, self.env.cfg
+        n = self.n_pursuers
+        xy, heading = es.pose[:n, :2], es.pose[:n, 2]
+        rays = es.sensors.wall_lidar if cfg.map_rays == 0 else self.env.static_rays(es.layout, es.pose, cfg.map_rays)
+        bel, seen = belief.update(
+            layer.belief, xy, heading, rays, es.params.r_fov, cfg.fused,
+            max_range=ecfg.lidar_range, decay=cfg.confidence_decay,
+            fov_half_angle=ecfg.fov_half_angle, fov_free=cfg.fov_free, with_seen=True,
+        )
+        h = hfsm.update_target_memory(layer.hfsm, xy, es.sensors.target_visible, es.pose[n, :2], cfg.hfsm)
+        margin = layout.ROBOT_RADIUS  # led sub-goals stay inside the arena
+        h = h.replace(subgoal=jp.clip(h.subgoal, margin, ecfg.arena_size - margin))
+        # a goal the map has walled off is given up: Approach requests anew, Sweep ends
+        exploring = h.mode == hfsm.EXPLORATION
+        lost = exploring & ~layer.reachable & (layer.plan_age == 0)
+        h = h.replace(phase=jp.where(lost, hfsm.ASSIGN, h.phase))
+        locked = (h.mode == hfsm.EXPLORATION) & (h.phase != hfsm.ASSIGN)
+        goals, got = self._allocate(bel, xy, heading, h.requesting, h.explore_goal, locked)
+        sweep_goal, sweep_left = self._sweep_target(bel, xy, h.explore_goal)
+        h = hfsm.update_exploration(h, xy, goals, got, ~sweep_left, cfg.hfsm)
+        sweeping = (h.mode == hfsm.EXPLORATION) & (h.phase == hfsm.SWEEP)
+        waiting = (h.mode == hfsm.EXPLORATION) & (h.phase == hfsm.ASSIGN)  # nothing granted
+        subgoal = jp.where(sweeping[:, None], sweep_goal, h.subgoal)
+        h = h.replace(subgoal=jp.where(waiting[:, None], xy, subgoal))
+        layer = layer.replace(belief=bel, hfsm=h)
+        return self._plan(layer, xy, heading), seen
+
+    def _candidates(self, bel: belief.BeliefState) -> Bool[Array, "h w"]:
+        """Sub-goal candidates: the team map's frontier; once it is exhausted (the map is known
+        but the evader keeps moving), the known-free cells the team has not sensed recently."""
+        front = frontier.frontier_mask(bel.team)
+        free = bel.team == belief.FREE
+        confidence = jp.max(bel.confidence, axis=0)
+        # the least recently sensed cells, at least those below `stale_confidence`
+        least = jp.min(jp.where(free, confidence, jp.inf))
+        stale = free & (confidence < jp.maximum(self.cfg.stale_confidence, least + 0.1))
+        return jp.where(jp.any(front), front, stale)
+
+    def _allocate(self, bel, xy, heading, requesting, locked_goals, locked):
+        cfg = self.cfg
+        cand = self._candidates(bel)
+        if cfg.allocator == "dfa":
+            return frontier.allocate(
+                bel.team, cfg.res, xy, heading, requesting, locked_goals, locked, self.k,
+                self.env.cfg.pursuer_v_max, cfg.w_angle, cfg.suppression, cfg.lock_radius,
+                frontier=cand,
+            )
+        # greedy: every requester takes its nearest candidate cell, no coordination
+        front = cand.reshape(-1)
+        centres = self._centres.reshape(-1, 2)
+        d2 = jp.sum((centres[None] - xy[:, None]) ** 2, axis=-1)
+        idx = jp.argmin(jp.where(front[None], d2, jp.inf), axis=-1)
+        got = requesting & jp.any(front)
+        return jp.where(got[:, None], centres[idx], locked_goals), got
+
+    def _sweep_target(self, bel, xy, goal):
+        """Greedy Local Sweep: the nearest cell within `sweep_radius` of the locked goal that a ray
+        has shown free but no FOV has observed yet; and whether any is left. (Unobserved cells of
+        unknown occupancy are not swept: they include the insides of obstacles.)"""
+        left = (~bel.observed) & (bel.team == belief.FREE)
+        centres = self._centres
+        near_goal = jp.sum((centres[None] - goal[:, None, None]) ** 2, axis=-1) < self.cfg.sweep_radius**2
+        cand = (left[None] & near_goal).reshape(xy.shape[0], -1)
+        d2 = jp.sum((centres.reshape(-1, 2)[None] - xy[:, None]) ** 2, axis=-1)
+        idx = jp.argmin(jp.where(cand, d2, jp.inf), axis=-1)
+        return centres.reshape(-1, 2)[idx], jp.any(cand, axis=-1)
+
+    def _blocked(self, layer: Layer, xy, goal) -> Bool[Array, "n h w"]:
+        """Planning occupancy per agent: its map's occupied cells, its own cell and its goal cell
+        cleared (unknown counts as free)."""
+        blocked = layer.belief.belief == belief.OCCUPIED
+        rows = jp.arange(xy.shape[0])
+        own, g = cell_of(xy, self.cfg.res, self.shape), cell_of(goal, self.cfg.res, self.shape)
+        blocked = blocked.at[rows, own[:, 0], own[:, 1]].set(False)
+        return blocked.at[rows, g[:, 0], g[:, 1]].set(False)
+
+    def _plan(self, layer: Layer, xy, heading) -> Layer:
+        cfg = self.cfg
+        n = xy.shape[0]
+        goal = layer.hfsm.subgoal
+        if cfg.guidance != "astar":
+            direction = _unit(goal - xy)
+            dist = jp.linalg.norm(goal - xy, axis=-1)
+            if cfg.guidance == "none":
+                direction, dist = jp.zeros_like(direction), jp.zeros_like(dist)
+            return layer.replace(
+                plan_goal=goal, plan_age=jp.zeros((n,), jp.int32),
+                path=xy[:, None] + jp.linspace(0.0, 1.0, layer.path.shape[1])[None, :, None] * (goal - xy)[:, None],
+                waypoint=goal, v_guide=_body(heading, direction), guide_world=direction,
+                distance=dist, reachable=jp.ones((n,), bool),
+            )
+        goal_cell = cell_of(goal, cfg.res, self.shape)
+        moved = jp.any(goal_cell != cell_of(layer.plan_goal, cfg.res, self.shape), axis=-1)
+        need = moved | (layer.plan_age + 1 >= cfg.replan_every)
+        blocked = self._blocked(layer, xy, goal)
+        new = jax.vmap(lambda b, c, a: astar.distance_field(b, c, cfg.res, a))(blocked, goal_cell, need)
+        field = jp.where(need[:, None, None], new, layer.field)
+        plan_goal = jp.where(need[:, None], goal, layer.plan_goal)
+        # the path is read off the cached field each step, from where the agent is now
+        own = cell_of(xy, cfg.res, self.shape)
+        cells = jax.vmap(lambda f, b, s: astar.descent_path(f, b, s, cfg.res, cfg.path_cells))(field, blocked, own)
+        path = jax.vmap(lambda f, c, g: astar.path_points(f, c, cfg.res, g))(field, cells, plan_goal)
+        w_star = jax.vmap(lambda f, c, p, g: astar.lookahead_point(f, c, p, cfg.res, cfg.lookahead, g))(
+            field, cells, xy, plan_goal
+        )
+        dist = field[jp.arange(n), own[:, 0], own[:, 1]]
+        reachable = dist < astar.UNREACHABLE
+        # no path (goal walled off in the map, or the agent's cell was unknown-blocked at plan
+        # time): head straight for the goal rather than stand still
+        direction = jp.where(reachable[:, None], _unit(w_star - xy), _unit(goal - xy))
+        return layer.replace(
+            field=field, plan_goal=plan_goal, plan_age=jp.where(need, 0, layer.plan_age + 1),
+            path=path, waypoint=jp.where(reachable[:, None], w_star, goal),
+            v_guide=_body(heading, direction), guide_world=direction,
+            distance=jp.where(reachable, dist, jp.linalg.norm(goal - xy, axis=-1)), reachable=reachable,
+        )
+
+    def _potentials(self, field, goal, old_xy, new_xy):
+        """Phi at the old and new positions for sub-goal `goal` (A*: its distance `field`), and
+        whether both are finite."""
+        cfg = self.cfg
+        n = old_xy.shape[0]
+        if cfg.guidance == "none":
+            z = jp.zeros((n,))
+            return z, z, jp.ones((n,), bool)
+        if cfg.guidance == "euclidean":
+            d0, d1 = astar.euclidean_distance(old_xy, goal), astar.euclidean_distance(new_xy, goal)
+            return reward.potential(d0, cfg.reward), reward.potential(d1, cfg.reward), jp.ones((n,), bool)
+        rows = jp.arange(n)
+        c0, c1 = cell_of(old_xy, cfg.res, self.shape), cell_of(new_xy, cfg.res, self.shape)
+        d0 = field[rows, c0[:, 0], c0[:, 1]]
+        d1 = field[rows, c1[:, 0], c1[:, 1]]
+        ok = (d0 < astar.UNREACHABLE) & (d1 < astar.UNREACHABLE)
+        return reward.potential(d0, cfg.reward), reward.potential(d1, cfg.reward), ok
+
+    def _coverage(self, layer: Layer, es: State) -> Float[Array, ""]:
+        return belief.coverage(layer.belief, self.free_mask(es.layout))
+
+    # -- observation ---------------------------------------------------------------------------
+    def _observe(self, layer: Layer, es: State) -> Float[Array, "n obs"]:
+        cfg, ecfg = self.cfg, self.env.cfg
+        n = self.n_pursuers
+        xy, heading = es.pose[:n, :2], es.pose[:n, 2]
+        h = layer.hfsm
+        scale = observation.RANGE
+        lkp_rel = jp.where(h.lkp_valid, 1.0, 0.0) * _body(heading, (h.lkp[None] - xy) / scale)
+        visible = es.sensors.target_visible
+        target_rel = jp.where(visible[:, None], _body(heading, (es.pose[n, :2][None] - xy) / scale), 0.0)
+        guided = cfg.guidance != "none"
+        subgoal = _body(heading, (h.subgoal - xy) / scale) if guided else jp.zeros((n, 2))
+        dist = jp.minimum(layer.distance / scale, 5.0) if guided else jp.zeros((n,))
+        phase = jax.nn.one_hot(h.phase, 3) if guided else jp.zeros((n, 3))
+        patches = jax.vmap(lambda b, p: belief.local_patch(b, p, cfg.res))(layer.belief.belief, xy)
+        lkp_age = jp.where(h.lkp_valid, h.lkp_age / cfg.hfsm.lkp_expiry, 1.0)
+        limits = jp.array([ecfg.max_turn, ecfg.max_accel])
+        parts = {
+            "position": xy / ecfg.arena_size,
+            "velocity": jp.stack([es.speed[:n] / ecfg.pursuer_v_max, jp.zeros((n,))], axis=-1),
+            "heading": jp.stack([jp.cos(heading), jp.sin(heading)], axis=-1),
+            "wall_lidar": es.sensors.wall_lidar / scale,
+            "mate_lidar": es.sensors.mate_lidar / scale,
+            "v_guide": layer.v_guide if guided else jp.zeros((n, 2)),
+            "lkp": lkp_rel,
+            "patch": patches,
+            "agent_id": jp.eye(n),
+            "lkp_valid": jp.broadcast_to(h.lkp_valid.astype(jp.float32), (n, 1)),
+            "lkp_age": jp.broadcast_to(jp.asarray(lkp_age, jp.float32), (n, 1)),
+            "target_visible": visible.astype(jp.float32)[:, None],
+            "target": target_rel,
+            "mode": jax.nn.one_hot(h.mode, 2),
+            "phase": phase,
+            "subgoal": subgoal,
+            "astar_distance": dist[:, None],
+            "prev_action": layer.prev_action / limits,
+        }
+        return observation.build(parts, n)
+
+
+def body_frame(heading: Float[Array, " n"], vec: Float[Array, "n 2"]) -> Float[Array, "n 2"]:
+    """World vectors in each agent's body frame (public alias used by controllers)."""
+    return _body(heading, vec)
+
+
+__all__ = [
+    "ALLOCATORS", "GUIDANCE", "Layer", "PGFConfig", "PGFEnv", "PGFState", "body_frame",
+    "make_pgf_config", "wrap_angle", "cell_centre",
+]

@@ -1,0 +1,60 @@
+"""The rule-based "PID (Rule)" baseline and the coverage baselines' controllers.
+
+`pid_action` follows the PGF layer's guidance vector v_guide (A* waypoint of the HFSM's sub-goal,
+from Directional Frontier Allocation in Exploration, the target or its LKP in Pursuit) with
+proportional control of heading and speed; no learning. The gains are the project's choice:
+
+- heading: dtheta = clip(k_heading * e, +-max_turn), e the bearing of v_guide in the body frame
+  (k_heading = 1 turns onto the guidance in one step when |e| <= 0.6 rad);
+- speed: towards v_max * clip(cos e, min_turn_speed, 1), slowed near static geometry ahead
+  (lidar rays within +-45 deg closer than `slow_distance`), and towards 0 once at the sub-goal
+  of a sweep or approach (v_guide = 0).
+
+The integral and derivative terms are zero: the heading is a pure integrator of dtheta at 5 Hz,
+which proportional control with gain 1 already settles in one step. `random_action` is the Random
+coverage baseline (uniform actions); Greedy coverage is `pgf.PGFConfig(allocator="greedy")` driven
+by `pid_action`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import jax
+import jax.numpy as jp
+from jaxtyping import Array, Float
+
+from pgf_mjx.pgf import PGFEnv, PGFState
+
+
+@dataclasses.dataclass(frozen=True)
+class PIDGains:
+    k_heading: float = 1.0
+    k_speed: float = 1.0
+    min_turn_speed: float = 0.25  # fraction of v_max kept while turning sharply
+    slow_distance: float = 0.6  # m: static geometry ahead closer than this slows the robot
+    min_slow_speed: float = 0.3  # fraction of v_max kept right in front of an obstacle
+
+
+def pid_action(pgf_env: PGFEnv, state: PGFState, gains: PIDGains = PIDGains()) -> Float[Array, "n 2"]:
+    """Action [dtheta, dv] per pursuer that follows v_guide (see the module docstring)."""
+    ecfg = pgf_env.env.cfg
+    n = pgf_env.n_pursuers
+    v_guide = state.layer.v_guide
+    norm = jp.linalg.norm(v_guide, axis=-1)
+    err = jp.where(norm > 0, jp.arctan2(v_guide[:, 1], v_guide[:, 0]), 0.0)
+    dtheta = jp.clip(gains.k_heading * err, -ecfg.max_turn, ecfg.max_turn)
+    lidar = state.env.sensors.wall_lidar  # ray 0 straight ahead, 45 deg apart
+    ahead = jp.min(jp.stack([lidar[:, 0], lidar[:, 1], lidar[:, -1]], axis=-1), axis=-1)
+    slow = jp.clip(ahead / gains.slow_distance, gains.min_slow_speed, 1.0)
+    target = ecfg.pursuer_v_max * jp.clip(jp.cos(err), gains.min_turn_speed, 1.0) * slow
+    target = jp.where(norm > 0, target, 0.0)
+    dv = jp.clip(gains.k_speed * (target - state.env.speed[:n]), -ecfg.max_accel, ecfg.max_accel)
+    return jp.stack([dtheta, dv], axis=-1)
+
+
+def random_action(pgf_env: PGFEnv, key: jax.Array) -> Float[Array, "n 2"]:
+    """Uniform random [dtheta, dv] within the action limits (the Random coverage baseline)."""
+    ecfg = pgf_env.env.cfg
+    limits = jp.array([ecfg.max_turn, ecfg.max_accel])
+    return jax.random.uniform(key, (pgf_env.n_pursuers, 2), minval=-1.0, maxval=1.0) * limits

@@ -1,0 +1,248 @@
+"""The PGF layer wired into the env step: observation, exact potential shaping on the cached field,
+replanning cadence, coverage, auto-reset, runtime stage switches, and the PID baseline end to end."""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jp
+import numpy as np
+import pytest
+
+from pgf_mjx import astar, belief, curriculum, hfsm, observation, pid
+from pgf_mjx.grid import cell_of
+from pgf_mjx.pgf import PGFConfig, PGFEnv, make_pgf_config
+
+T = 40  # steps of the shared rollout
+B = 3  # environments in it
+
+
+class Rollout:
+    """A jitted PID rollout of the PGF env on the training map, kept for the whole module."""
+
+    def __init__(self, env, cfg: PGFConfig):
+        self.pgf = PGFEnv(env, cfg)
+        pe = self.pgf
+        self.reset = jax.jit(pe.reset)
+        self.step = jax.jit(pe.step)
+
+        def body(s, _):
+            a = jax.vmap(lambda st: pid.pid_action(pe, st))(s)
+            nxt = jax.vmap(pe.step)(s, a)
+            return nxt, nxt
+
+        @jax.jit
+        def run(key):
+            s0 = jax.vmap(pe.reset)(jax.random.split(key, B))
+            _, states = jax.lax.scan(body, s0, None, T)
+            return s0, states
+
+        s0, states = run(jax.random.PRNGKey(3))
+        # states[t] for t = 0..T, host copies
+        self.states = jax.tree.map(lambda a, b: np.concatenate([np.asarray(a)[None], np.asarray(b)]), s0, states)
+
+    def at(self, t: int, b: int):
+        return jax.tree.map(lambda x: x[t, b], self.states)
+
+
+@pytest.fixture(scope="module")
+def rollout(train_env) -> Rollout:
+    return Rollout(train_env.env, PGFConfig())
+
+
+def test_observation_has_the_table_size_and_is_finite(rollout):
+    obs = rollout.states.obs
+    assert obs.shape == (T + 1, B, 3, observation.size(3)) == (T + 1, B, 3, 53)
+    assert np.all(np.isfinite(obs))
+    assert np.all(np.isfinite(rollout.states.reward))
+
+
+def _slot(name: str, n: int = 3) -> slice:
+    start = 0
+    for s in observation.table(n):
+        if s.name == name:
+            return slice(start, start + s.size)
+        start += s.size
+    raise KeyError(name)
+
+
+def test_observation_slots_hold_what_the_table_says(rollout):
+    s = rollout.at(10, 0)
+    pose = s.env.pose
+    o = s.obs
+    np.testing.assert_allclose(o[:, _slot("position")], pose[:3, :2] / 10.0, atol=1e-6)
+    np.testing.assert_allclose(o[:, _slot("heading")], np.stack([np.cos(pose[:3, 2]), np.sin(pose[:3, 2])], -1), atol=1e-6)
+    np.testing.assert_allclose(o[:, _slot("wall_lidar")], s.env.sensors.wall_lidar / 10.0, atol=1e-6)
+    np.testing.assert_allclose(o[:, _slot("v_guide")], s.layer.v_guide, atol=1e-6)
+    np.testing.assert_array_equal(o[:, _slot("agent_id")], np.eye(3))
+    # the patch is the agent's 3x3 belief neighbourhood
+    i, j = np.asarray(cell_of(jp.asarray(pose[0, :2]), 0.25, (40, 40)))
+    padded = np.pad(s.layer.belief.belief[0], 1, constant_values=belief.OCCUPIED)
+    np.testing.assert_array_equal(o[0, _slot("patch")], padded[i : i + 3, j : j + 3].reshape(-1))
+    # v_guide is a unit body-frame vector towards the waypoint
+    rel = s.layer.waypoint - pose[:3, :2]
+    c, si = np.cos(pose[:3, 2]), np.sin(pose[:3, 2])
+    body = np.stack([c * rel[:, 0] + si * rel[:, 1], -si * rel[:, 0] + c * rel[:, 1]], -1)
+    moving = np.linalg.norm(rel, axis=-1) > 1e-3
+    np.testing.assert_allclose(s.layer.v_guide[moving], (body / np.linalg.norm(body, axis=-1, keepdims=True))[moving], atol=1e-5)
+
+
+def test_potential_term_is_gamma_phi_next_minus_phi_on_the_new_field(rollout):
+    cfg = rollout.pgf.cfg.reward
+    checked = 0
+    for t in range(T):
+        for b in range(B):
+            s, s1 = rollout.at(t, b), rollout.at(t + 1, b)
+            if s.env.done or s1.env.done:
+                continue
+            c0 = np.asarray(cell_of(jp.asarray(s.env.pose[:3, :2]), 0.25, (40, 40)))
+            c1 = np.asarray(cell_of(jp.asarray(s1.env.pose[:3, :2]), 0.25, (40, 40)))
+            f = s1.layer.field
+            d0 = f[np.arange(3), c0[:, 0], c0[:, 1]]
+            d1 = f[np.arange(3), c1[:, 0], c1[:, 1]]
+            ok = (d0 < astar.UNREACHABLE) & (d1 < astar.UNREACHABLE)
+            phi0, phi1 = -np.minimum(d0, cfg.max_distance), -np.minimum(d1, cfg.max_distance)
+            expected = np.where(ok, cfg.potential * (cfg.gamma * phi1 - phi0), 0.0)
+            np.testing.assert_allclose(s1.info["reward/potential"], expected, rtol=1e-5, atol=1e-5)
+            checked += ok.sum()
+    assert checked > 50
+
+
+def test_cached_field_is_the_exact_distance_field_of_its_goal(rollout):
+    """Every field is the distance field (on the planning map of the step it was computed) of the
+    goal it is rooted at; it is recomputed every k steps or when the goal cell moves."""
+    k = rollout.pgf.cfg.replan_every
+    replans = 0
+    for t in range(1, T + 1):
+        for b in range(B):
+            s0, s = rollout.at(t - 1, b), rollout.at(t, b)
+            age, age0 = s.layer.plan_age, s0.layer.plan_age
+            moved = np.any(
+                np.asarray(cell_of(jp.asarray(s.layer.hfsm.subgoal), 0.25, (40, 40)))
+                != np.asarray(cell_of(jp.asarray(s0.layer.plan_goal), 0.25, (40, 40))), axis=-1
+            )
+            expect_replan = moved | (age0 + 1 >= k)
+            np.testing.assert_array_equal(age == 0, expect_replan)
+            np.testing.assert_array_equal(age[~expect_replan], age0[~expect_replan] + 1)
+            np.testing.assert_array_equal(s.layer.field[~expect_replan], s0.layer.field[~expect_replan])
+            if t % 7 == 0 and expect_replan.any():
+                i = int(np.argmax(expect_replan))
+                blocked = s.layer.belief.belief[i] == belief.OCCUPIED
+                for cell in (cell_of(jp.asarray(s.env.pose[i, :2]), 0.25, (40, 40)),
+                             cell_of(jp.asarray(s.layer.plan_goal[i]), 0.25, (40, 40))):
+                    blocked[int(cell[0]), int(cell[1])] = False
+                goal = cell_of(jp.asarray(s.layer.plan_goal[i]), 0.25, (40, 40))
+                ref = np.asarray(astar.distance_field(jp.asarray(blocked), goal, 0.25))
+                np.testing.assert_allclose(s.layer.field[i], ref, rtol=1e-6)
+                replans += 1
+    assert replans > 0
+
+
+def test_coverage_is_monotone_and_grows(rollout):
+    cov = rollout.states.info["coverage"]  # (T + 1, B)
+    assert np.all(np.diff(cov, axis=0) >= 0)
+    assert np.all(cov[-1] > cov[0])
+    assert np.all((cov >= 0) & (cov <= 1))
+
+
+def test_hfsm_modes_follow_the_target(rollout):
+    vis = rollout.states.env.sensors.target_visible.any(-1)  # (T + 1, B)
+    mode = rollout.states.layer.hfsm.mode  # (T + 1, B, 3)
+    assert np.all(mode[vis] == hfsm.PURSUIT)
+    h = rollout.states.layer.hfsm
+    evader = rollout.states.env.pose[..., 3, :2][vis]
+    np.testing.assert_allclose(h.lkp[vis], evader, atol=1e-6)  # the LKP is the sighting
+    # the sub-goals lead the target by at most lead_max seconds of its estimated velocity
+    cfg = rollout.pgf.cfg.hfsm
+    lead = np.linalg.norm(h.subgoal[vis] - evader[:, None], axis=-1)
+    speed = np.linalg.norm(h.lkp_velocity[vis], axis=-1)
+    assert np.all(lead <= cfg.lead_max * speed[:, None] + 1e-4)
+    assert vis.any()
+
+
+def test_pid_captures_a_cornered_evader(rollout):
+    pe = rollout.pgf
+    pose = jp.array([[1.8, 1.6, 3.9], [0.5, 2.6, -1.5], [2.6, 0.5, 3.1], [0.6, 0.6, 0.8]])
+    s = rollout.reset_to(0, pose) if hasattr(rollout, "reset_to") else jax.jit(pe.reset_to)(0, pose)
+    act = jax.jit(lambda st: pid.pid_action(pe, st))
+    for _ in range(20):
+        s = rollout.step(s, act(s))
+        if bool(s.env.terminated):
+            break
+    assert bool(s.env.terminated)
+    assert float(s.info["reward/capture"][0]) >= pe.cfg.reward.capture
+
+
+def test_stage_switch_changes_runtime_parameters(rollout):
+    pe = rollout.pgf
+    s = rollout.reset(jax.random.PRNGKey(0))
+    s0 = pe.with_stage(s, 0)
+    assert float(s0.env.params.r_fov) == curriculum.STAGES[0][0]
+    s1 = rollout.step(s0, jp.zeros((3, 2)))  # same compiled step
+    assert float(s1.env.params.r_fov) == curriculum.STAGES[0][0]
+    assert float(s1.info["reward/time"][0]) == curriculum.STAGES[0][2]
+
+
+def test_config_errors_name_the_fix():
+    with pytest.raises(ValueError, match="valid keys"):
+        make_pgf_config(resolution=0.5)
+    with pytest.raises(ValueError, match="guidance"):
+        PGFConfig(guidance="straight")
+    with pytest.raises(ValueError, match="path_cells"):
+        PGFConfig(res=0.1, path_cells=8)
+
+
+def test_no_guidance_switch_zeroes_the_guidance_slots(rollout):
+    s = jax.tree.map(jp.asarray, rollout.at(12, 1))
+    none = PGFEnv(rollout.pgf.env, PGFConfig(guidance="none"))
+    o_none = np.asarray(none._observe(s.layer, s.env))
+    o = np.asarray(s.obs)
+    zeroed = [_slot(k) for k in ("v_guide", "subgoal", "astar_distance", "phase")]
+    for sl in zeroed:
+        assert np.all(o_none[:, sl] == 0)
+    keep = np.ones(o.shape[-1], bool)
+    for sl in zeroed:
+        keep[sl] = False
+    np.testing.assert_array_equal(o_none[:, keep], o[:, keep])
+    assert np.any(o[:, _slot("v_guide")] != 0)
+
+
+@pytest.fixture(scope="module")
+def euclid(train_env):
+    pe = PGFEnv(train_env.env, PGFConfig(guidance="euclidean", auto_reset=True))
+    return pe, jax.jit(pe.reset_to), jax.jit(pe.step), jax.jit(lambda st: pid.pid_action(pe, st))
+
+
+def test_euclidean_guidance_points_straight_at_the_subgoal(euclid):
+    pe, reset_to, step, act = euclid
+    pose = jp.array([[2.0, 5.0, 0.0], [5.0, 1.0, 1.5], [8.0, 8.0, -2.0], [5.0, 5.0, 0.0]])
+    s = reset_to(0, pose)
+    for _ in range(3):
+        s_prev, s = s, step(s, act(s))
+    xy, heading = np.asarray(s.env.pose[:3, :2]), np.asarray(s.env.pose[:3, 2])
+    rel = np.asarray(s.layer.hfsm.subgoal) - xy
+    c, si = np.cos(heading), np.sin(heading)
+    body = np.stack([c * rel[:, 0] + si * rel[:, 1], -si * rel[:, 0] + c * rel[:, 1]], -1)
+    far = np.linalg.norm(rel, axis=-1) > 1e-3
+    np.testing.assert_allclose(np.asarray(s.layer.v_guide)[far], (body / np.linalg.norm(body, axis=-1, keepdims=True))[far], atol=1e-5)
+    g = np.asarray(s.layer.hfsm.subgoal)
+    d0 = np.linalg.norm(np.asarray(s_prev.env.pose[:3, :2]) - g, axis=-1)
+    d1 = np.linalg.norm(xy - g, axis=-1)
+    cfg = pe.cfg.reward
+    np.testing.assert_allclose(np.asarray(s.info["reward/potential"]), cfg.potential * (cfg.gamma * -d1 + d0), rtol=1e-5, atol=1e-5)
+
+
+def test_auto_reset_starts_a_fresh_layer_after_capture(euclid):
+    pe, reset_to, step, act = euclid
+    pose = jp.array([[1.8, 1.6, 3.9], [0.5, 2.6, -1.5], [2.6, 0.5, 3.1], [0.6, 0.6, 0.8]])
+    s = reset_to(0, pose)
+    for _ in range(20):
+        s_prev, s = s, step(s, act(s))
+        if bool(s.env.terminated):
+            break
+    assert bool(s.env.terminated)  # the flags of the step that ended the episode ...
+    assert float(s.info["reward/capture"][0]) > 0
+    assert int(s.env.step) == 0  # ... on the first state of the next episode
+    fresh = pe.reset_to(s.env.layout, s.env.pose, stage=int(s.stage))
+    assert int(np.sum(np.asarray(s.layer.belief.observed))) == int(np.sum(np.asarray(fresh.layer.belief.observed)))
+    assert np.all(np.asarray(s.layer.hfsm.mode) == np.asarray(fresh.layer.hfsm.mode))
+    assert int(np.sum(np.asarray(s_prev.layer.belief.observed))) != int(np.sum(np.asarray(s.layer.belief.observed)))
