@@ -196,14 +196,12 @@ def fov_mask(
     dx = jp.broadcast_to(xs[None, :] - xy[0], shape)
     dy = jp.broadcast_to(ys[:, None] - xy[1], shape)
     dist = jp.sqrt(dx**2 + dy**2)
-    # Wedge k (bearing in [2 pi k / m, 2 pi (k + 1) / m)) by the signs of cross products with
-    # the ray directions, not by arctan2 and a gather: a few multiply-adds per cell and ray.
-    ray = heading + ray_body_angles(m)
-    cross = jp.cos(ray)[:, None, None] * dy - jp.sin(ray)[:, None, None] * dx  # (m, h, w)
-    nxt = jp.roll(cross, -1, axis=0)
-    in_wedge = (cross >= 0) & (nxt < 0)
+    # Wedge k (body bearing in [2 pi k / m, 2 pi (k + 1) / m)) from one arctan2 per cell and a
+    # gather: O(h w) whatever m (the PGF layer casts m = 32 rays per agent).
+    bearing = jp.mod(jp.arctan2(dy, dx) - heading, 2.0 * math.pi)
+    wedge = jp.clip(jp.floor(bearing * (m / (2.0 * math.pi))).astype(jp.int32), 0, m - 1)
     pair = jp.minimum(distances, jp.roll(distances, -1))  # reach of wedge k
-    reach = jp.min(jp.where(in_wedge, pair[:, None, None], jp.inf), axis=0)
+    reach = pair[wedge]
     forward = jp.cos(heading) * dx + jp.sin(heading) * dy
     in_sector = forward >= (math.cos(half_angle) - 1e-6) * dist
     mask = (dist < radius) & (dist < reach) & in_sector

@@ -3,8 +3,10 @@
 One env-step = one environment (all its robots) advancing one 0.2 s control step. For each arena
 and batch size the same model runs (a) `physics`: its MJX substeps alone, every robot keeping its
 heading and speed (sensors off, no actions, evader or env logic), (b) `sim`: the full auto-resetting
-env step with random pursuer actions. Both start from the state after one warm-up scan of the sim,
-with the robots in motion.
+env step with random pursuer actions, (c) `pgf` (unless --no-pgf): the auto-resetting PGF env step
+(`pgf.PGFEnv`: sim step + 32-ray belief scan + belief maps + HFSM + allocation + A* fields every 3
+steps or on a new goal cell + reward + observation) with the same random actions. All start from
+the state after one warm-up scan of their own step, with the robots in motion.
 Compilation is excluded: each scan of `--steps` control steps is compiled, run once to warm up,
 then timed `--repeats` times (best kept).
 
@@ -67,7 +69,28 @@ def rollout_fns(env, batch: int, steps: int):
     return reset, sim, phys
 
 
-def bench_batched(arenas, batches, steps: int, repeats: int, n_layouts: int) -> list[dict]:
+def pgf_fns(env, batch: int, steps: int):
+    """Jitted reset and scan of `steps` auto-resetting PGF env steps with random actions."""
+    import jax
+    import jax.numpy as jp
+
+    from pgf_mjx.pgf import PGFConfig, PGFEnv
+
+    pe = PGFEnv(env, PGFConfig(auto_reset=True))
+    n = env.n_pursuers
+    limits = jp.array([env.cfg.max_turn, env.cfg.max_accel])
+
+    def body(carry, _):
+        state, key = carry
+        key, k = jax.random.split(key)
+        action = jax.random.uniform(k, (batch, n, 2), minval=-1.0, maxval=1.0) * limits
+        return (jax.vmap(pe.step)(state, action), key), None
+
+    run = jax.jit(lambda s, k: jax.lax.scan(body, (s, k), None, steps)[0][0])
+    return jax.jit(jax.vmap(pe.reset)), run
+
+
+def bench_batched(arenas, batches, steps: int, repeats: int, n_layouts: int, pgf: bool = True) -> list[dict]:
     import jax
 
     rows = []
@@ -86,20 +109,28 @@ def bench_batched(arenas, batches, steps: int, repeats: int, n_layouts: int) -> 
                 batch=batch, physics_steps_per_s=batch * steps / t_phys, sim_steps_per_s=batch * steps / t_sim,
             )
             row["ratio"] = row["sim_steps_per_s"] / row["physics_steps_per_s"]
+            if pgf:
+                preset, prun = pgf_fns(env, batch, steps)
+                pstate = prun(preset(jax.random.split(jax.random.PRNGKey(0), batch)), jax.random.PRNGKey(2))
+                t_pgf = _time(prun, pstate, jax.random.PRNGKey(1), repeats=repeats)
+                row["pgf_steps_per_s"] = batch * steps / t_pgf
+                row["pgf_ratio"] = row["pgf_steps_per_s"] / row["physics_steps_per_s"]
             rows.append(row)
+            extra = f"  pgf {row['pgf_steps_per_s']:>12,.0f}/s  ratio {row['pgf_ratio']:.2f}" if pgf else ""
             print(
                 f"arena {arena:>2} batch {batch:>6}: physics {row['physics_steps_per_s']:>12,.0f}/s  "
-                f"sim {row['sim_steps_per_s']:>12,.0f}/s  ratio {row['ratio']:.2f}", flush=True,
+                f"sim {row['sim_steps_per_s']:>12,.0f}/s  ratio {row['ratio']:.2f}{extra}", flush=True,
             )
     return rows
 
 
-def bench_single(arenas, steps: int, repeats: int, n_layouts: int) -> list[dict]:
+def bench_single(arenas, steps: int, repeats: int, n_layouts: int, pgf: bool = True) -> list[dict]:
     """One environment (no vmap), jitted scan: milliseconds per control step."""
     import jax
     import jax.numpy as jp
 
-    from pgf_mjx import wrappers
+    from pgf_mjx import pid, wrappers
+    from pgf_mjx.pgf import PGFConfig, PGFEnv
 
     rows = []
     for arena in arenas:
@@ -113,8 +144,15 @@ def bench_single(arenas, steps: int, repeats: int, n_layouts: int) -> list[dict]
             arena=arena, sim_ms=1e3 * _time(sim, state, repeats=repeats) / steps,
             physics_ms=1e3 * _time(phys, state, repeats=repeats) / steps,
         )
+        if pgf:
+            # the PID (Rule) controller on top: controller + full PGF step, as the paper's figure
+            pe = PGFEnv(env, PGFConfig(auto_reset=True))
+            prun = jax.jit(lambda s: jax.lax.scan(lambda s, _: (pe.step(s, pid.pid_action(pe, s)), None), s, None, steps)[0])
+            pstate = prun(jax.jit(pe.reset)(jax.random.PRNGKey(0)))
+            row["pgf_pid_ms"] = 1e3 * _time(prun, pstate, repeats=repeats) / steps
         rows.append(row)
-        print(f"arena {arena:>2} single env: sim {row['sim_ms']:.3f} ms/step  physics {row['physics_ms']:.3f} ms/step", flush=True)
+        extra = f"  pgf+pid {row['pgf_pid_ms']:.3f} ms/step" if pgf else ""
+        print(f"arena {arena:>2} single env: sim {row['sim_ms']:.3f} ms/step  physics {row['physics_ms']:.3f} ms/step{extra}", flush=True)
     return rows
 
 
@@ -127,6 +165,7 @@ def main(argv=None) -> None:
     p.add_argument("--layouts", type=int, default=64, help="evaluation layouts in the bank (15/20 m)")
     p.add_argument("--single", action="store_true", help="also time one unbatched environment")
     p.add_argument("--no-batched", action="store_true", help="skip the batched table")
+    p.add_argument("--no-pgf", action="store_true", help="skip the PGF-layer step")
     p.add_argument("--out", type=Path, default=None, help="write the results as JSON here")
     args = p.parse_args(argv)
     os.environ.setdefault("XLA_FLAGS", "--xla_cpu_enable_concurrency_optimized_scheduler=false")
@@ -138,18 +177,20 @@ def main(argv=None) -> None:
     print(f"device: {info['device_kind'] or info['device']}  jax {jax.__version__}", flush=True)
     result = dict(info=info, batched=[], single=[])
     if not args.no_batched:
-        result["batched"] = bench_batched(args.arenas, args.batch, args.steps, args.repeats, args.layouts)
+        result["batched"] = bench_batched(args.arenas, args.batch, args.steps, args.repeats, args.layouts, not args.no_pgf)
     if args.single:
-        result["single"] = bench_single(args.arenas, args.steps, args.repeats, args.layouts)
+        result["single"] = bench_single(args.arenas, args.steps, args.repeats, args.layouts, not args.no_pgf)
     if args.out is not None:
         args.out.parent.mkdir(parents=True, exist_ok=True)
         args.out.write_text(json.dumps(result, indent=2))
-    print("\n| arena | batch | physics-only env-steps/s | sim env-steps/s | sim / physics |")
-    print("|---|---|---|---|---|")
+    print("\n| arena | batch | physics-only env-steps/s | sim env-steps/s | sim / physics | PGF env-steps/s | PGF / physics |")
+    print("|---|---|---|---|---|---|---|")
     for r in result["batched"]:
-        print(f"| {r['arena']} | {r['batch']} | {r['physics_steps_per_s']:,.0f} | {r['sim_steps_per_s']:,.0f} | {r['ratio']:.2f} |")
+        pg = f"{r['pgf_steps_per_s']:,.0f} | {r['pgf_ratio']:.2f}" if "pgf_ratio" in r else "- | -"
+        print(f"| {r['arena']} | {r['batch']} | {r['physics_steps_per_s']:,.0f} | {r['sim_steps_per_s']:,.0f} | {r['ratio']:.2f} | {pg} |")
     for r in result["single"]:
-        print(f"| {r['arena']} | 1 (ms/step) | {r['physics_ms']:.3f} | {r['sim_ms']:.3f} | |")
+        pg = f"{r['pgf_pid_ms']:.3f} (with PID)" if "pgf_pid_ms" in r else "-"
+        print(f"| {r['arena']} | 1 (ms/step) | {r['physics_ms']:.3f} | {r['sim_ms']:.3f} | | {pg} | |")
 
 
 if __name__ == "__main__":

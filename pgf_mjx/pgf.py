@@ -11,13 +11,18 @@ pure and unbatched; agents on the leading axis). One step:
    (`frontier.allocate`, matched jointly) and the Exploration sub-FSM advances; in Local Sweep the
    sub-goal is the nearest not-yet-observed cell near the locked goal (greedy coverage);
 3. planning: each agent's distance field to its sub-goal (`astar.distance_field`, exact) is
-   recomputed every `replan_every` steps and whenever the sub-goal moves to another cell, and
-   cached in between. The path and the waypoint w* are read off the cached field every step
+   recomputed every `replan_every` = k steps, and cached in between. By default (`sync_replan`)
+   all envs replan on the same steps (a tick counter carried through auto-resets) and the
+   planning goal is latched from one replan to the next: under `vmap` the A* loop then runs on
+   one step in k and costs nothing on the others. (With `sync_replan=False` an agent replans as
+   soon as its sub-goal moves to another cell; in a large batch some agent always does, so the
+   loop runs every step.) The path and the waypoint w* are read off the cached field every step
    (steepest descent from the agent's current cell), so they always start where the agent is;
-4. reward: Phi = -D_A* looked up in the field of the step's (new) sub-goal at both the old and the
-   new position, so gamma Phi(s') - Phi(s) is exact and uses the new goal for both values when the
-   sub-goal switched; on the step that ends an episode (whose field belongs to the next episode
-   under auto-reset) the previous field is used for both;
+   a fresh episode heads straight for its goals until its first replan;
+4. reward: Phi = -D_A* looked up in the step's field (that of the planning goal after the step)
+   at both the old and the new position, so gamma Phi(s') - Phi(s) is exact and, when the goal
+   switched, uses the new goal for both values; on the step that ends an episode (whose field
+   belongs to the next episode under auto-reset) the previous field is used for both;
 5. the observation (`observation.table`).
 
 Unknown cells are planned through as free (optimistic A*); an occupied cell is one a lidar ray hit.
@@ -59,7 +64,14 @@ class PGFConfig:
 
     res: float = 0.25  # belief / planning cell side (m): 40x40 cells on 10x10, 80x80 on 20x20
     fused: bool = True  # teammates share one map (the paper's central allocator implies it)
-    replan_every: int = 3  # k: steps between distance-field refreshes of an unchanged goal cell
+    inflate: int = 0  # occupied cells grown by this many cells (8-neighbourhood) for planning (1 walled robots in: 25% unreachable on 20x20)
+    replan_every: int = 3  # k: steps between distance-field refreshes
+    # True: every env replans on the same steps (global tick % k == 0, carried through auto-resets)
+    # and the planning goal is latched between them, so under vmap the A* loop runs on one step
+    # in k and costs nothing on the others; False: each agent replans k steps after its last plan
+    # and at once when its sub-goal moves to another cell (under vmap the loop then runs on every
+    # step somewhere in a large batch)
+    sync_replan: bool = True
     lookahead: float = 1.5  # d_lookahead (m)
     path_cells: int = 12  # path steps read off the field each step (>= lookahead / res + 2)
     n_candidates: int | None = None  # K; None = 2 N
@@ -67,15 +79,18 @@ class PGFConfig:
     suppress_angle: float = math.pi / 4
     w_angle: float = 2.0
     lock_radius: float = 1.0  # frontier cells this close to a teammate's locked goal are excluded
+    frontier_map: str = "map"  # "map": the belief map's frontier; "observed": edge of the FOV-searched region (20x20 PID coverage at 200 steps: 66% vs 63%)
     allocator: str = "dfa"  # "dfa": Directional Frontier Allocation; "greedy": nearest frontier cell
     guidance: str = "astar"  # "astar", "euclidean" or "none"
     stale_confidence: float = 0.5  # once no frontier is left, free cells below this confidence are searched again
-    sweep_radius: float = 2.0  # Local Sweep covers the unobserved cells this close to the locked goal
+    sweep_radius: float = 2.0
+    sweep_clearance: int = 2  # cells: sweep targets keep this far from occupied cells  # Local Sweep covers the unobserved cells this close to the locked goal
     map_rays: int = 32  # static rays per pursuer for the belief map and FOV occlusion (0: the 8 lidar rays)
     fov_free: bool = True  # the FOV disc marks cells free in the maps
     confidence_decay: float = 0.99
     stage: int = curriculum.N_STAGES - 1  # curriculum stage of `reset` (0-based; last = evaluation)
     auto_reset: bool = False  # Brax-style auto-reset inside `step` (for learners)
+    search_only: bool = False  # the layer ignores the evader (coverage runs: pair with capture_radius=0)
     hfsm: hfsm.HFSMConfig = hfsm.HFSMConfig()
     reward: reward.RewardConfig = reward.RewardConfig()
 
@@ -84,8 +99,12 @@ class PGFConfig:
             raise ValueError(f"guidance must be one of {GUIDANCE}, got {self.guidance!r}")
         if self.allocator not in ALLOCATORS:
             raise ValueError(f"allocator must be one of {ALLOCATORS}, got {self.allocator!r}")
+        if self.frontier_map not in ("observed", "map"):
+            raise ValueError(f"frontier_map must be 'observed' or 'map', got {self.frontier_map!r}")
         if not self.res > 0:
             raise ValueError(f"res must be > 0 (m), got {self.res}")
+        if self.inflate < 0:
+            raise ValueError(f"inflate must be >= 0 cells, got {self.inflate}")
         if self.replan_every < 1:
             raise ValueError(f"replan_every must be >= 1, got {self.replan_every}")
         if self.path_cells < self.lookahead / self.res + 2:
@@ -121,6 +140,7 @@ class Layer:
     guide_world: Float[Array, "n 2"]  # the same direction in the world frame
     distance: Float[Array, " n"]  # D to the sub-goal (A* or Euclidean, m; 0 with "none")
     reachable: Bool[Array, " n"]  # a path from the agent's cell to its sub-goal exists
+    planned: Bool[Array, " n"]  # `field` holds a plan (False from a fresh episode to its first replan)
     prev_action: Float[Array, "n 2"]
 
 
@@ -129,6 +149,7 @@ class PGFState:
     env: State
     layer: Layer
     stage: Int[Array, ""]  # curriculum stage index (runtime)
+    tick: Int[Array, ""]  # steps since `reset`, through auto-resets (the replanning clock)
     obs: Float[Array, "n obs"]
     reward: Float[Array, " n"]
     info: dict  # "reward/<name>" (n,), "coverage", "new_cells" (team), "pursuit" (fraction)
@@ -159,6 +180,17 @@ def _body(heading: Float[Array, " n"], vec: Float[Array, "n 2"]) -> Float[Array,
     """World-frame vectors rotated into each agent's body frame (x forward, y left)."""
     c, s = jp.cos(heading), jp.sin(heading)
     return jp.stack([c * vec[:, 0] + s * vec[:, 1], -s * vec[:, 0] + c * vec[:, 1]], axis=-1)
+
+
+def _grow(mask: Bool[Array, "... h w"], cells: int) -> Bool[Array, "... h w"]:
+    """`mask` dilated by `cells` cells (8-neighbourhood) over its last two axes."""
+    h, w = mask.shape[-2:]
+    pad = [(0, 0)] * (mask.ndim - 2) + [(1, 1), (1, 1)]
+    for _ in range(cells):
+        p = jp.pad(mask, pad)
+        mask = jp.any(jp.stack([p[..., 1 + di : 1 + di + h, 1 + dj : 1 + dj + w]
+                                for di in (-1, 0, 1) for dj in (-1, 0, 1)]), axis=0)
+    return mask
 
 
 def _unit(vec: Float[Array, "n 2"]) -> Float[Array, "n 2"]:
@@ -224,12 +256,13 @@ class PGFEnv:
         return state.replace(stage=stage, env=state.env.replace(params=curriculum.stage(stage).env_params()))
 
     def _start(self, es: State, stage: Int[Array, ""]) -> PGFState:
-        layer, _ = self._update(self._fresh(es), es)
+        tick = jp.int32(0)
+        layer, _ = self._update(self._fresh(es), es, tick)
         n = self.n_pursuers
         zeros = jp.zeros((n,))
         info = {f"reward/{name}": zeros for name in self._term_names()}
         info.update(coverage=self._coverage(layer, es), new_cells=jp.float32(0.0), pursuit=jp.float32(0.0))
-        return PGFState(env=es, layer=layer, stage=stage, obs=self._observe(layer, es), reward=zeros, info=info)
+        return PGFState(env=es, layer=layer, stage=stage, tick=tick, obs=self._observe(layer, es), reward=zeros, info=info)
 
     def step(self, state: PGFState, action: Float[Array, "n 2"]) -> PGFState:
         """One control step of the simulator and the layer, with the step's reward."""
@@ -242,14 +275,16 @@ class PGFEnv:
         es = self.env.observe(es)
         fresh = es.step == 0
         prev = jax.tree.map(lambda a, b: jp.where(fresh, a, b), self._fresh(es), state.layer)
-        layer, seen = self._update(prev, es)
+        tick = state.tick + 1
+        layer, seen = self._update(prev, es, tick)
         layer = layer.replace(prev_action=action)
 
         # reward of the transition before -> nxt
         old_xy, new_xy = before.pose[:n, :2], nxt.pose[:n, :2]
         field = jp.where(done, state.layer.field, layer.field)
-        goal = jp.where(done, state.layer.hfsm.subgoal, layer.hfsm.subgoal)
+        goal = jp.where(done, state.layer.plan_goal, layer.plan_goal)
         phi, phi_next, ok = self._potentials(field, goal, old_xy, new_xy)
+        ok = ok & jp.where(done, state.layer.planned, layer.planned)
         new_cells = jp.sum(seen & ~state.layer.belief.observed[None], axis=(1, 2)).astype(jp.float32)
         new_cells = jp.where(done | fresh, 0.0, new_cells)
         h0 = state.layer.hfsm
@@ -279,7 +314,7 @@ class PGFEnv:
             pursuit=jp.mean((layer.hfsm.mode == hfsm.PURSUIT).astype(jp.float32)),
         )
         return PGFState(
-            env=es, layer=layer, stage=state.stage, obs=self._observe(layer, es),
+            env=es, layer=layer, stage=state.stage, tick=tick, obs=self._observe(layer, es),
             reward=reward.total(named), info=info,
         )
 
@@ -299,10 +334,11 @@ class PGFEnv:
             plan_age=jp.full((n,), self.cfg.replan_every, jp.int32),
             path=jp.broadcast_to(xy[:, None], (n, self.cfg.path_cells + 1, 2)),
             waypoint=xy, v_guide=jp.zeros((n, 2)), guide_world=jp.zeros((n, 2)),
-            distance=jp.zeros((n,)), reachable=jp.ones((n,), bool), prev_action=jp.zeros((n, 2)),
+            distance=jp.zeros((n,)), reachable=jp.ones((n,), bool), planned=jp.zeros((n,), bool),
+            prev_action=jp.zeros((n, 2)),
         )
 
-    def _update(self, layer: Layer, es: State) -> tuple[Layer, Bool[Array, "n h w"]]:
+    def _update(self, layer: Layer, es: State, tick: Int[Array, ""]) -> tuple[Layer, Bool[Array, "n h w"]]:
         """Sensing, memory, allocation, sub-FSM and planning at the (sensed) state `es`."""
         cfg, ecfg = self.cfg, self.env.cfg
         n = self.n_pursuers
@@ -313,38 +349,50 @@ class PGFEnv:
             max_range=ecfg.lidar_range, decay=cfg.confidence_decay,
             fov_half_angle=ecfg.fov_half_angle, fov_free=cfg.fov_free, with_seen=True,
         )
-        h = hfsm.update_target_memory(layer.hfsm, xy, es.sensors.target_visible, es.pose[n, :2], cfg.hfsm)
+        visible = es.sensors.target_visible & (not cfg.search_only)
+        h = hfsm.update_target_memory(layer.hfsm, xy, visible, es.pose[n, :2], cfg.hfsm)
         margin = layout.ROBOT_RADIUS  # led sub-goals stay inside the arena
         h = h.replace(subgoal=jp.clip(h.subgoal, margin, ecfg.arena_size - margin))
         # a goal the map has walled off is given up: Approach requests anew, Sweep ends
         exploring = h.mode == hfsm.EXPLORATION
-        lost = exploring & ~layer.reachable & (layer.plan_age == 0)
+        lost = exploring & ~layer.reachable & layer.planned & (layer.plan_age == 0)
         h = h.replace(phase=jp.where(lost, hfsm.ASSIGN, h.phase))
         locked = (h.mode == hfsm.EXPLORATION) & (h.phase != hfsm.ASSIGN)
         goals, got = self._allocate(bel, xy, heading, h.requesting, h.explore_goal, locked)
-        sweep_goal, sweep_left = self._sweep_target(bel, xy, h.explore_goal)
+        sweep_goal, sweep_left = self._sweep_target(bel, xy, h.explore_goal, layer.hfsm)
         h = hfsm.update_exploration(h, xy, goals, got, ~sweep_left, cfg.hfsm)
         sweeping = (h.mode == hfsm.EXPLORATION) & (h.phase == hfsm.SWEEP)
         waiting = (h.mode == hfsm.EXPLORATION) & (h.phase == hfsm.ASSIGN)  # nothing granted
         subgoal = jp.where(sweeping[:, None], sweep_goal, h.subgoal)
         h = h.replace(subgoal=jp.where(waiting[:, None], xy, subgoal))
         layer = layer.replace(belief=bel, hfsm=h)
-        return self._plan(layer, xy, heading), seen
+        return self._plan(layer, xy, heading, tick), seen
 
-    def _candidates(self, bel: belief.BeliefState) -> Bool[Array, "h w"]:
-        """Sub-goal candidates: the team map's frontier; once it is exhausted (the map is known
-        but the evader keeps moving), the known-free cells the team has not sensed recently."""
-        front = frontier.frontier_mask(bel.team)
-        free = bel.team == belief.FREE
+    def _candidates(self, bel: belief.BeliefState, owned_goals, owned) -> Bool[Array, "h w"]:
+        """Sub-goal candidates: the team map's frontier cells not reserved by a teammate's locked
+        goal (within `lock_radius`); when fewer are left than there are agents (the map is known
+        but the evader keeps moving), the known-free cells the team has not sensed recently join."""
+        cfg = self.cfg
+        d2 = jp.sum((self._centres[None] - owned_goals[:, None, None]) ** 2, axis=-1)
+        reserved = jp.any((d2 < cfg.lock_radius**2) & owned[:, None, None], axis=0)
+        if cfg.frontier_map == "observed":
+            # the edge of the searched region: observed cells next to unobserved ones that no ray
+            # has found occupied (the lidar's 10 m reach runs far ahead of the 2 m detection disc,
+            # so the map's own frontier would send agents past unsearched space)
+            search = jp.where(bel.observed, belief.FREE, jp.where(bel.team == belief.OCCUPIED, belief.OCCUPIED, belief.UNKNOWN))
+            front = frontier.frontier_mask(search.astype(jp.int8)) & ~reserved
+        else:
+            front = frontier.frontier_mask(bel.team) & ~reserved
+        free = (bel.team == belief.FREE) & ~reserved
         confidence = jp.max(bel.confidence, axis=0)
         # the least recently sensed cells, at least those below `stale_confidence`
         least = jp.min(jp.where(free, confidence, jp.inf))
-        stale = free & (confidence < jp.maximum(self.cfg.stale_confidence, least + 0.1))
-        return jp.where(jp.any(front), front, stale)
+        stale = free & (confidence < jp.maximum(cfg.stale_confidence, least + 0.1))
+        return front | (stale & (jp.sum(front) < self.n_pursuers))
 
     def _allocate(self, bel, xy, heading, requesting, locked_goals, locked):
         cfg = self.cfg
-        cand = self._candidates(bel)
+        cand = self._candidates(bel, locked_goals, locked & ~requesting)
         if cfg.allocator == "dfa":
             return frontier.allocate(
                 bel.team, cfg.res, xy, heading, requesting, locked_goals, locked, self.k,
@@ -359,28 +407,37 @@ class PGFEnv:
         got = requesting & jp.any(front)
         return jp.where(got[:, None], centres[idx], locked_goals), got
 
-    def _sweep_target(self, bel, xy, goal):
+    def _sweep_target(self, bel, xy, goal, prev: hfsm.HFSMState):
         """Greedy Local Sweep: the nearest cell within `sweep_radius` of the locked goal that a ray
-        has shown free but no FOV has observed yet; and whether any is left. (Unobserved cells of
-        unknown occupancy are not swept: they include the insides of obstacles.)"""
-        left = (~bel.observed) & (bel.team == belief.FREE)
+        has shown free, away from the obstacles found (not within `sweep_clearance` cells of an
+        occupied one), and that no FOV has observed yet; kept until it is observed. Also returns
+        whether any such cell is left. (Unobserved cells of unknown occupancy are not swept: they
+        include the insides of obstacles; cells hugging obstacles made the sweeping robots scrape
+        along them.)"""
+        cfg = self.cfg
+        clear = ~_grow(bel.team == belief.OCCUPIED, cfg.sweep_clearance)
+        left = (~bel.observed) & (bel.team == belief.FREE) & clear
         centres = self._centres
-        near_goal = jp.sum((centres[None] - goal[:, None, None]) ** 2, axis=-1) < self.cfg.sweep_radius**2
+        near_goal = jp.sum((centres[None] - goal[:, None, None]) ** 2, axis=-1) < cfg.sweep_radius**2
         cand = (left[None] & near_goal).reshape(xy.shape[0], -1)
         d2 = jp.sum((centres.reshape(-1, 2)[None] - xy[:, None]) ** 2, axis=-1)
         idx = jp.argmin(jp.where(cand, d2, jp.inf), axis=-1)
-        return centres.reshape(-1, 2)[idx], jp.any(cand, axis=-1)
+        nearest = centres.reshape(-1, 2)[idx]
+        was = (prev.mode == hfsm.EXPLORATION) & (prev.phase == hfsm.SWEEP)
+        c = cell_of(prev.subgoal, cfg.res, self.shape)
+        keep = was & left[c[:, 0], c[:, 1]]
+        return jp.where(keep[:, None], prev.subgoal, nearest), jp.any(cand, axis=-1) | keep
 
     def _blocked(self, layer: Layer, xy, goal) -> Bool[Array, "n h w"]:
         """Planning occupancy per agent: its map's occupied cells, its own cell and its goal cell
         cleared (unknown counts as free)."""
-        blocked = layer.belief.belief == belief.OCCUPIED
+        blocked = _grow(layer.belief.belief == belief.OCCUPIED, self.cfg.inflate)
         rows = jp.arange(xy.shape[0])
         own, g = cell_of(xy, self.cfg.res, self.shape), cell_of(goal, self.cfg.res, self.shape)
         blocked = blocked.at[rows, own[:, 0], own[:, 1]].set(False)
         return blocked.at[rows, g[:, 0], g[:, 1]].set(False)
 
-    def _plan(self, layer: Layer, xy, heading) -> Layer:
+    def _plan(self, layer: Layer, xy, heading, tick: Int[Array, ""]) -> Layer:
         cfg = self.cfg
         n = xy.shape[0]
         goal = layer.hfsm.subgoal
@@ -393,15 +450,19 @@ class PGFEnv:
                 plan_goal=goal, plan_age=jp.zeros((n,), jp.int32),
                 path=xy[:, None] + jp.linspace(0.0, 1.0, layer.path.shape[1])[None, :, None] * (goal - xy)[:, None],
                 waypoint=goal, v_guide=_body(heading, direction), guide_world=direction,
-                distance=dist, reachable=jp.ones((n,), bool),
+                distance=dist, reachable=jp.ones((n,), bool), planned=jp.ones((n,), bool),
             )
         goal_cell = cell_of(goal, cfg.res, self.shape)
-        moved = jp.any(goal_cell != cell_of(layer.plan_goal, cfg.res, self.shape), axis=-1)
-        need = moved | (layer.plan_age + 1 >= cfg.replan_every)
-        blocked = self._blocked(layer, xy, goal)
+        if cfg.sync_replan:
+            need = jp.broadcast_to(tick % cfg.replan_every == 0, (n,))
+        else:
+            moved = jp.any(goal_cell != cell_of(layer.plan_goal, cfg.res, self.shape), axis=-1)
+            need = moved | (layer.plan_age + 1 >= cfg.replan_every) | ~layer.planned
+        plan_goal = jp.where(need[:, None], goal, layer.plan_goal)
+        blocked = self._blocked(layer, xy, plan_goal)
         new = jax.vmap(lambda b, c, a: astar.distance_field(b, c, cfg.res, a))(blocked, goal_cell, need)
         field = jp.where(need[:, None, None], new, layer.field)
-        plan_goal = jp.where(need[:, None], goal, layer.plan_goal)
+        planned = layer.planned | need
         # the path is read off the cached field each step, from where the agent is now
         own = cell_of(xy, cfg.res, self.shape)
         cells = jax.vmap(lambda f, b, s: astar.descent_path(f, b, s, cfg.res, cfg.path_cells))(field, blocked, own)
@@ -410,15 +471,19 @@ class PGFEnv:
             field, cells, xy, plan_goal
         )
         dist = field[jp.arange(n), own[:, 0], own[:, 1]]
-        reachable = dist < astar.UNREACHABLE
-        # no path (goal walled off in the map, or the agent's cell was unknown-blocked at plan
-        # time): head straight for the goal rather than stand still
-        direction = jp.where(reachable[:, None], _unit(w_star - xy), _unit(goal - xy))
+        reachable = planned & (dist < astar.UNREACHABLE)
+        # no path (goal walled off in the map, or the agent's cell was blocked at plan time), or no
+        # plan yet (a fresh episode before the next tick): head straight for the goal
+        straight = _unit(plan_goal - xy) if cfg.sync_replan else _unit(goal - xy)
+        direction = jp.where(reachable[:, None], _unit(w_star - xy), jp.where(planned[:, None], straight, _unit(goal - xy)))
+        euclid = jp.linalg.norm(jp.where(planned[:, None], plan_goal, goal) - xy, axis=-1)
         return layer.replace(
-            field=field, plan_goal=plan_goal, plan_age=jp.where(need, 0, layer.plan_age + 1),
-            path=path, waypoint=jp.where(reachable[:, None], w_star, goal),
+            field=field, plan_goal=jp.where(planned[:, None], plan_goal, goal),
+            plan_age=jp.where(need, 0, layer.plan_age + 1),
+            path=jp.where(planned[:, None, None], path, xy[:, None] + jp.linspace(0.0, 1.0, path.shape[1])[None, :, None] * (goal - xy)[:, None]),
+            waypoint=jp.where(reachable[:, None], w_star, jp.where(planned[:, None], plan_goal, goal)),
             v_guide=_body(heading, direction), guide_world=direction,
-            distance=jp.where(reachable, dist, jp.linalg.norm(goal - xy, axis=-1)), reachable=reachable,
+            distance=jp.where(reachable, dist, euclid), reachable=reachable | ~planned, planned=planned,
         )
 
     def _potentials(self, field, goal, old_xy, new_xy):

@@ -6,6 +6,10 @@ proportional control of heading and speed; no learning. The gains are the projec
 
 - heading: dtheta = clip(k_heading * e, +-max_turn), e the bearing of v_guide in the body frame
   (k_heading = 1 turns onto the guidance in one step when |e| <= 0.6 rad);
+- avoidance: before the heading error is taken, v_guide is bent away from the occupied cells of
+  the agent's belief map within `avoid_radius` (a repulsive vector, weight falling linearly to 0
+  at that radius, times `k_avoid`): A* paths run through the free cells next to obstacles, and a
+  robot of radius 0.25 m that follows them exactly scrapes along the surfaces;
 - speed: towards v_max * clip(cos e, min_turn_speed, 1), slowed near static geometry ahead
   (lidar rays within +-45 deg closer than `slow_distance`), and towards 0 once at the sub-goal
   of a sweep or approach (v_guide = 0).
@@ -24,7 +28,30 @@ import jax
 import jax.numpy as jp
 from jaxtyping import Array, Float
 
-from pgf_mjx.pgf import PGFEnv, PGFState
+from pgf_mjx import belief
+from pgf_mjx.grid import cell_of
+from pgf_mjx.pgf import PGFEnv, PGFState, body_frame
+
+
+def repulsion(
+    belief_map: Float[Array, "h w"], xy: Float[Array, " 2"], res: float, radius: float
+) -> Float[Array, " 2"]:
+    """World-frame push away from the occupied cells within `radius` of `xy` (and the arena
+    boundary, which counts as occupied): sum of unit vectors from each cell centre, weighted by
+    1 - distance / radius."""
+    half = int(radius / res) + 1
+    size = 2 * half + 1
+    padded = jp.pad(belief_map, half, constant_values=belief.OCCUPIED)
+    i, j = cell_of(xy, res, belief_map.shape)
+    window = jax.lax.dynamic_slice(padded, (i, j), (size, size)) == belief.OCCUPIED
+    offs = jp.arange(-half, half + 1)
+    cx = (j + offs + 0.5) * res  # window columns are x, rows are y
+    cy = (i + offs + 0.5) * res
+    dx = xy[0] - cx[None, :]
+    dy = xy[1] - cy[:, None]
+    dist = jp.sqrt(dx**2 + dy**2)
+    weight = jp.where(window & (dist < radius), 1.0 - dist / radius, 0.0) / jp.maximum(dist, 1e-3)
+    return jp.stack([jp.sum(weight * dx), jp.sum(weight * dy)])
 
 
 @dataclasses.dataclass(frozen=True)
@@ -34,13 +61,19 @@ class PIDGains:
     min_turn_speed: float = 0.25  # fraction of v_max kept while turning sharply
     slow_distance: float = 0.6  # m: static geometry ahead closer than this slows the robot
     min_slow_speed: float = 0.3  # fraction of v_max kept right in front of an obstacle
+    k_avoid: float = 1.5
+    avoid_radius: float = 0.75  # m
 
 
 def pid_action(pgf_env: PGFEnv, state: PGFState, gains: PIDGains = PIDGains()) -> Float[Array, "n 2"]:
     """Action [dtheta, dv] per pursuer that follows v_guide (see the module docstring)."""
     ecfg = pgf_env.env.cfg
     n = pgf_env.n_pursuers
+    xy, heading = state.env.pose[:n, :2], state.env.pose[:n, 2]
+    push = jax.vmap(lambda b, p: repulsion(b, p, pgf_env.cfg.res, gains.avoid_radius))(state.layer.belief.belief, xy)
     v_guide = state.layer.v_guide
+    guided = jp.linalg.norm(v_guide, axis=-1, keepdims=True) > 0
+    v_guide = jp.where(guided, v_guide + gains.k_avoid * body_frame(heading, push), 0.0)
     norm = jp.linalg.norm(v_guide, axis=-1)
     err = jp.where(norm > 0, jp.arctan2(v_guide[:, 1], v_guide[:, 0]), 0.0)
     dtheta = jp.clip(gains.k_heading * err, -ecfg.max_turn, ecfg.max_turn)

@@ -99,7 +99,7 @@ def test_potential_term_is_gamma_phi_next_minus_phi_on_the_new_field(rollout):
             f = s1.layer.field
             d0 = f[np.arange(3), c0[:, 0], c0[:, 1]]
             d1 = f[np.arange(3), c1[:, 0], c1[:, 1]]
-            ok = (d0 < astar.UNREACHABLE) & (d1 < astar.UNREACHABLE)
+            ok = (d0 < astar.UNREACHABLE) & (d1 < astar.UNREACHABLE) & s1.layer.planned
             phi0, phi1 = -np.minimum(d0, cfg.max_distance), -np.minimum(d1, cfg.max_distance)
             expected = np.where(ok, cfg.potential * (cfg.gamma * phi1 - phi0), 0.0)
             np.testing.assert_allclose(s1.info["reward/potential"], expected, rtol=1e-5, atol=1e-5)
@@ -109,8 +109,10 @@ def test_potential_term_is_gamma_phi_next_minus_phi_on_the_new_field(rollout):
 
 def test_cached_field_is_the_exact_distance_field_of_its_goal(rollout):
     """Every field is the distance field (on the planning map of the step it was computed) of the
-    goal it is rooted at; it is recomputed every k steps or when the goal cell moves."""
+    goal it is rooted at; it is recomputed on every k-th step of the batch (sync_replan) and
+    cached in between."""
     k = rollout.pgf.cfg.replan_every
+    assert rollout.pgf.cfg.sync_replan
     replans = 0
     for t in range(1, T + 1):
         for b in range(B):
@@ -120,7 +122,9 @@ def test_cached_field_is_the_exact_distance_field_of_its_goal(rollout):
                 np.asarray(cell_of(jp.asarray(s.layer.hfsm.subgoal), 0.25, (40, 40)))
                 != np.asarray(cell_of(jp.asarray(s0.layer.plan_goal), 0.25, (40, 40))), axis=-1
             )
-            expect_replan = moved | (age0 + 1 >= k)
+            del moved  # goal moves wait for the next tick
+            expect_replan = np.full(3, s.tick % k == 0)
+            assert s.tick == t
             np.testing.assert_array_equal(age == 0, expect_replan)
             np.testing.assert_array_equal(age[~expect_replan], age0[~expect_replan] + 1)
             np.testing.assert_array_equal(s.layer.field[~expect_replan], s0.layer.field[~expect_replan])

@@ -1,0 +1,31 @@
+"""Table I arithmetic of the rule-based evaluation on hand-made episode outcomes."""
+
+import numpy as np
+import pytest
+
+from pgf_mjx.rule_eval import summarise, wilson
+
+
+@pytest.mark.parametrize("k, n, lo, hi", [(5, 10, 0.2366, 0.7634), (0, 10, 0.0, 0.2775), (10, 10, 0.7225, 1.0), (196, 200, 0.9496, 0.9922)])
+def test_wilson_interval_matches_published_values(k, n, lo, hi):
+    got = wilson(k, n)
+    assert got == pytest.approx((lo, hi), abs=5e-4)
+
+
+def test_summary_of_hand_made_episodes():
+    captured = np.array([True, True, False, True, False])
+    steps = np.array([10, 30, 512, 20, 512])
+    collisions = np.array([0, 2, 0, 0, 5])
+    s = summarise(captured, steps, collisions)
+    assert s["episodes"] == 5
+    assert s["sr"] == pytest.approx(0.6)
+    assert s["mean_steps"] == pytest.approx(20.0)  # successes only
+    assert s["median_steps"] == pytest.approx(20.0)
+    assert s["collision_rate"] == pytest.approx(0.4)
+    assert s["clean_capture_rate"] == pytest.approx(0.4)  # episodes 0 and 3
+    assert s["sr_ci95"] == pytest.approx(list(wilson(3, 5)))
+
+
+def test_summary_without_successes_has_no_steps():
+    s = summarise(np.zeros(4, bool), np.full(4, 512), np.zeros(4, int))
+    assert s["sr"] == 0.0 and s["mean_steps"] is None and s["median_steps"] is None
