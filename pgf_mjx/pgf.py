@@ -73,6 +73,7 @@ class PGFConfig:
     # step somewhere in a large batch)
     sync_replan: bool = True
     lookahead: float = 1.5  # d_lookahead (m)
+    direct_radius: float = 3.0  # m: a target seen this step closer than this is steered at directly
     path_cells: int = 12  # path steps read off the field each step (>= lookahead / res + 2)
     n_candidates: int | None = None  # K; None = 2 N
     suppression: bool = True  # 45 deg sector suppression (False: the "w/o Angle Suppression" ablation)
@@ -476,6 +477,11 @@ class PGFEnv:
         # plan yet (a fresh episode before the next tick): head straight for the goal
         straight = _unit(plan_goal - xy) if cfg.sync_replan else _unit(goal - xy)
         direction = jp.where(reachable[:, None], _unit(w_star - xy), jp.where(planned[:, None], straight, _unit(goal - xy)))
+        # close pursuit of a target seen this step: straight at the current (led) sub-goal, since
+        # the latched plan lags a target that moves 0.26 m per step
+        h = layer.hfsm
+        close = (h.mode == hfsm.PURSUIT) & (h.lkp_age == 0) & (jp.linalg.norm(goal - xy, axis=-1) < cfg.direct_radius)
+        direction = jp.where(close[:, None], _unit(goal - xy), direction)
         euclid = jp.linalg.norm(jp.where(planned[:, None], plan_goal, goal) - xy, axis=-1)
         return layer.replace(
             field=field, plan_goal=jp.where(planned[:, None], plan_goal, goal),

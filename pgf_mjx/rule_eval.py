@@ -1,7 +1,7 @@
 """Rule-based evaluation of the PGF layer: the PID (Rule) rows of Table I and the coverage
 comparison (PGF allocation, w/o Angle Suppression, Greedy, Random), no learning involved.
 
-    python -m pgf_mjx.rule_eval --sizes 10 15 20 --episodes 200 --coverage-episodes 64 --out results
+    python -m pgf_mjx.rule_eval --sizes 10 15 20 --episodes 200 --layouts 50 --coverage-episodes 64 --out results
 
 Episodes: on 15x15 and 20x20, episode i uses evaluation layout i mod L (L = --layouts, seeds
 `layout.EVAL_SEED_OFFSET + j`) and its precomputed spawn configuration (i div L); on 10x10 the
@@ -146,6 +146,7 @@ def main(argv=None) -> None:
     p.add_argument("--layouts", type=int, default=100, help="evaluation layouts per dense size")
     p.add_argument("--coverage-episodes", type=int, default=64, help="0 skips the coverage comparison")
     p.add_argument("--coverage-size", type=int, default=20, choices=[10, 15, 20])
+    p.add_argument("--coverage-layouts", type=int, default=16)
     p.add_argument("--coverage-methods", nargs="+", default=list(COVERAGE_METHODS), choices=COVERAGE_METHODS)
     p.add_argument("--steps", type=int, default=512)
     p.add_argument("--seed", type=int, default=0)
@@ -191,7 +192,7 @@ def main(argv=None) -> None:
     if args.coverage_episodes > 0:
         curves = {}
         for method in args.coverage_methods:
-            pe = make_envs(args.coverage_size, args.layouts, {**coverage_config(method), "search_only": True},
+            pe = make_envs(args.coverage_size, args.coverage_layouts, {**coverage_config(method), "search_only": True},
                            {"capture_radius": 0.0})
             res = run(pe, method, args.coverage_episodes, args.seed, args.steps)
             curves[method] = res["coverage"].mean(axis=0)
@@ -207,7 +208,7 @@ def main(argv=None) -> None:
             summary[m] = {"steps_to_80": int(hit[0]) + 1 if hit.size else None, "final": float(c[-1]),
                           "at_200": float(c[min(199, len(c) - 1)])}
         (out / f"coverage_{args.coverage_size}.json").write_text(json.dumps({**meta, "summary": summary}, indent=1))
-        print("| method | steps to 80% (mean curve) | coverage at 200 | at 512 |")
+        print(f"| method | steps to 80% (mean curve) | coverage at 200 | at {args.steps} |")
         print("|---|---|---|---|")
         for m, s in summary.items():
             print(f"| {m} | {s['steps_to_80'] or 'never'} | {100 * s['at_200']:.1f}% | {100 * s['final']:.1f}% |")
