@@ -194,6 +194,18 @@ def _grow(mask: Bool[Array, "... h w"], cells: int) -> Bool[Array, "... h w"]:
     return mask
 
 
+def _gated(pred: Bool[Array, ""], fn, fallback):
+    """`fn()` if `pred` else `fallback`, as a while loop of at most one iteration: under `vmap` a
+    `lax.cond` with a batched predicate runs both branches for every element, whereas the loop
+    runs its body only on steps where some element of the batch needs it."""
+
+    def body(carry):
+        return jp.bool_(False), fn()
+
+    _, out = jax.lax.while_loop(lambda c: c[0], body, (jp.asarray(pred, bool), fallback))
+    return out
+
+
 def _unit(vec: Float[Array, "n 2"]) -> Float[Array, "n 2"]:
     sq = jp.sum(vec**2, axis=-1, keepdims=True)
     ok = sq > 1e-12
@@ -359,7 +371,16 @@ class PGFEnv:
         lost = exploring & ~layer.reachable & layer.planned & (layer.plan_age == 0)
         h = h.replace(phase=jp.where(lost, hfsm.ASSIGN, h.phase))
         locked = (h.mode == hfsm.EXPLORATION) & (h.phase != hfsm.ASSIGN)
-        goals, got = self._allocate(bel, xy, heading, h.requesting, h.explore_goal, locked)
+        requesting = h.requesting
+        if cfg.sync_replan:
+            # requests are served on the replanning ticks, like the plans they feed: under vmap
+            # the allocator then runs on one step in k (see `_gated`)
+            requesting = requesting & (tick % cfg.replan_every == 0)
+        goals, got = _gated(
+            jp.any(requesting),
+            lambda: self._allocate(bel, xy, heading, requesting, h.explore_goal, locked),
+            (h.explore_goal, jp.zeros_like(requesting)),
+        )
         sweep_goal, sweep_left = self._sweep_target(bel, xy, h.explore_goal, layer.hfsm)
         h = hfsm.update_exploration(h, xy, goals, got, ~sweep_left, cfg.hfsm)
         sweeping = (h.mode == hfsm.EXPLORATION) & (h.phase == hfsm.SWEEP)

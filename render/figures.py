@@ -21,7 +21,7 @@ from pathlib import Path
 def main(argv: list[str] | None = None) -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--checkpoint", default=None, help="trained policy (arrives with the trainer, issue 5)")
-    p.add_argument("--controller", default="search", choices=["search", "pid"])
+    p.add_argument("--controller", default="pid", choices=["search", "pid"])
     p.add_argument("--size", type=int, default=20, choices=[10, 15, 20], help="arena side, metres")
     p.add_argument("--layout", type=int, default=0, help="evaluation layout index (15/20 m arenas)")
     p.add_argument("--seed", type=int, default=0, help="episode seed (spawn, headings, evader noise)")

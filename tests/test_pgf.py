@@ -46,7 +46,7 @@ class Rollout:
 
 @pytest.fixture(scope="module")
 def rollout(train_env) -> Rollout:
-    return Rollout(train_env.env, PGFConfig())
+    return Rollout(train_env.env, PGFConfig(auto_reset=True))
 
 
 def test_observation_has_the_table_size_and_is_finite(rollout):
@@ -117,6 +117,8 @@ def test_cached_field_is_the_exact_distance_field_of_its_goal(rollout):
     for t in range(1, T + 1):
         for b in range(B):
             s0, s = rollout.at(t - 1, b), rollout.at(t, b)
+            if s.env.step == 0:  # auto-reset: a fresh layer
+                continue
             age, age0 = s.layer.plan_age, s0.layer.plan_age
             moved = np.any(
                 np.asarray(cell_of(jp.asarray(s.layer.hfsm.subgoal), 0.25, (40, 40)))
@@ -143,8 +145,12 @@ def test_cached_field_is_the_exact_distance_field_of_its_goal(rollout):
 
 def test_coverage_is_monotone_and_grows(rollout):
     cov = rollout.states.info["coverage"]  # (T + 1, B)
-    assert np.all(np.diff(cov, axis=0) >= 0)
-    assert np.all(cov[-1] > cov[0])
+    fresh = rollout.states.env.step[1:] == 0  # auto-reset: a new episode starts afresh
+    assert np.all((np.diff(cov, axis=0) >= 0) | fresh)
+    for b in range(B):
+        ends = np.nonzero(fresh[:, b])[0]
+        last = ends[0] if ends.size else T  # last step of the first episode
+        assert cov[last, b] > cov[0, b]
     assert np.all((cov >= 0) & (cov <= 1))
 
 
@@ -166,7 +172,7 @@ def test_hfsm_modes_follow_the_target(rollout):
 def test_pid_captures_a_cornered_evader(rollout):
     pe = rollout.pgf
     pose = jp.array([[1.8, 1.6, 3.9], [0.5, 2.6, -1.5], [2.6, 0.5, 3.1], [0.6, 0.6, 0.8]])
-    s = rollout.reset_to(0, pose) if hasattr(rollout, "reset_to") else jax.jit(pe.reset_to)(0, pose)
+    s = jax.jit(pe.reset_to)(0, pose)
     act = jax.jit(lambda st: pid.pid_action(pe, st))
     for _ in range(20):
         s = rollout.step(s, act(s))
@@ -210,43 +216,44 @@ def test_no_guidance_switch_zeroes_the_guidance_slots(rollout):
     assert np.any(o[:, _slot("v_guide")] != 0)
 
 
-@pytest.fixture(scope="module")
-def euclid(train_env):
-    pe = PGFEnv(train_env.env, PGFConfig(guidance="euclidean", auto_reset=True))
-    return pe, jax.jit(pe.reset_to), jax.jit(pe.step), jax.jit(lambda st: pid.pid_action(pe, st))
-
-
-def test_euclidean_guidance_points_straight_at_the_subgoal(euclid):
-    pe, reset_to, step, act = euclid
-    pose = jp.array([[2.0, 5.0, 0.0], [5.0, 1.0, 1.5], [8.0, 8.0, -2.0], [5.0, 5.0, 0.0]])
-    s = reset_to(0, pose)
-    for _ in range(3):
-        s_prev, s = s, step(s, act(s))
-    xy, heading = np.asarray(s.env.pose[:3, :2]), np.asarray(s.env.pose[:3, 2])
-    rel = np.asarray(s.layer.hfsm.subgoal) - xy
-    c, si = np.cos(heading), np.sin(heading)
+def test_euclidean_guidance_points_straight_at_the_subgoal(rollout):
+    s = jax.tree.map(jp.asarray, rollout.at(12, 0))
+    pe = PGFEnv(rollout.pgf.env, PGFConfig(guidance="euclidean"))
+    n = 3
+    xy, heading = s.env.pose[:n, :2], s.env.pose[:n, 2]
+    layer = pe._plan(s.layer, xy, heading, s.tick)  # eager: no compilation
+    rel = np.asarray(layer.hfsm.subgoal - xy)
+    c, si = np.cos(np.asarray(heading)), np.sin(np.asarray(heading))
     body = np.stack([c * rel[:, 0] + si * rel[:, 1], -si * rel[:, 0] + c * rel[:, 1]], -1)
     far = np.linalg.norm(rel, axis=-1) > 1e-3
-    np.testing.assert_allclose(np.asarray(s.layer.v_guide)[far], (body / np.linalg.norm(body, axis=-1, keepdims=True))[far], atol=1e-5)
-    g = np.asarray(s.layer.hfsm.subgoal)
-    d0 = np.linalg.norm(np.asarray(s_prev.env.pose[:3, :2]) - g, axis=-1)
-    d1 = np.linalg.norm(xy - g, axis=-1)
-    cfg = pe.cfg.reward
-    np.testing.assert_allclose(np.asarray(s.info["reward/potential"]), cfg.potential * (cfg.gamma * -d1 + d0), rtol=1e-5, atol=1e-5)
+    assert far.any()
+    np.testing.assert_allclose(np.asarray(layer.v_guide)[far], (body / np.linalg.norm(body, axis=-1, keepdims=True))[far], atol=1e-5)
+    np.testing.assert_allclose(np.asarray(layer.distance), np.linalg.norm(rel, axis=-1), rtol=1e-6)
+    # the potential is the straight-line distance to the goal at both positions
+    old, new = xy, xy + jp.array([0.1, -0.2])
+    phi0, phi1, ok = pe._potentials(layer.field, layer.plan_goal, old, new)
+    np.testing.assert_allclose(np.asarray(phi0), -np.linalg.norm(rel, axis=-1), rtol=1e-6)
+    np.testing.assert_allclose(np.asarray(phi1), -np.linalg.norm(np.asarray(layer.plan_goal - new), axis=-1), rtol=1e-6)
+    assert np.all(np.asarray(ok))
 
 
-def test_auto_reset_starts_a_fresh_layer_after_capture(euclid):
-    pe, reset_to, step, act = euclid
+def test_auto_reset_starts_a_fresh_layer_after_capture(rollout):
+    pe = rollout.pgf
     pose = jp.array([[1.8, 1.6, 3.9], [0.5, 2.6, -1.5], [2.6, 0.5, 3.1], [0.6, 0.6, 0.8]])
+    reset_to = jax.jit(pe.reset_to)
     s = reset_to(0, pose)
+    act = jax.jit(lambda st: pid.pid_action(pe, st))
     for _ in range(20):
-        s_prev, s = s, step(s, act(s))
+        s_prev, s = s, rollout.step(s, act(s))
         if bool(s.env.terminated):
             break
     assert bool(s.env.terminated)  # the flags of the step that ended the episode ...
     assert float(s.info["reward/capture"][0]) > 0
     assert int(s.env.step) == 0  # ... on the first state of the next episode
-    fresh = pe.reset_to(s.env.layout, s.env.pose, stage=int(s.stage))
-    assert int(np.sum(np.asarray(s.layer.belief.observed))) == int(np.sum(np.asarray(fresh.layer.belief.observed)))
-    assert np.all(np.asarray(s.layer.hfsm.mode) == np.asarray(fresh.layer.hfsm.mode))
-    assert int(np.sum(np.asarray(s_prev.layer.belief.observed))) != int(np.sum(np.asarray(s.layer.belief.observed)))
+    assert int(s.tick) == int(s_prev.tick) + 1  # the replanning clock runs on
+    # the new episode's layer is what a reset at its spawn gives: its own first sensing only
+    fresh = reset_to(s.env.layout, s.env.pose)
+    np.testing.assert_array_equal(np.asarray(s.layer.belief.belief), np.asarray(fresh.layer.belief.belief))
+    np.testing.assert_array_equal(np.asarray(s.layer.belief.observed), np.asarray(fresh.layer.belief.observed))
+    np.testing.assert_array_equal(np.asarray(s.layer.hfsm.mode), np.asarray(fresh.layer.hfsm.mode))
+    assert np.any(np.asarray(s_prev.layer.belief.observed) != np.asarray(s.layer.belief.observed))
