@@ -72,6 +72,10 @@ class PGFConfig:
     # and at once when its sub-goal moves to another cell (under vmap the loop then runs on every
     # step somewhere in a large batch)
     sync_replan: bool = True
+    # serve allocation requests only on the replanning ticks (needs sync_replan): the allocator then
+    # runs on one step in k under vmap. Off by default: its effect on speed and on the PID results
+    # is not measured yet (the README's figures are without it)
+    tick_allocation: bool = False
     lookahead: float = 1.5  # d_lookahead (m)
     direct_radius: float = 3.0  # m: a target seen this step closer than this is steered at directly
     path_cells: int = 12  # path steps read off the field each step (>= lookahead / res + 2)
@@ -104,6 +108,8 @@ class PGFConfig:
             raise ValueError(f"frontier_map must be 'observed' or 'map', got {self.frontier_map!r}")
         if not self.res > 0:
             raise ValueError(f"res must be > 0 (m), got {self.res}")
+        if self.tick_allocation and not self.sync_replan:
+            raise ValueError("tick_allocation needs sync_replan=True (the ticks are the synchronized replans)")
         if self.inflate < 0:
             raise ValueError(f"inflate must be >= 0 cells, got {self.inflate}")
         if self.replan_every < 1:
@@ -372,7 +378,7 @@ class PGFEnv:
         h = h.replace(phase=jp.where(lost, hfsm.ASSIGN, h.phase))
         locked = (h.mode == hfsm.EXPLORATION) & (h.phase != hfsm.ASSIGN)
         requesting = h.requesting
-        if cfg.sync_replan:
+        if cfg.tick_allocation:
             # requests are served on the replanning ticks, like the plans they feed: under vmap
             # the allocator then runs on one step in k (see `_gated`)
             requesting = requesting & (tick % cfg.replan_every == 0)
