@@ -69,14 +69,14 @@ def rollout_fns(env, batch: int, steps: int):
     return reset, sim, phys
 
 
-def pgf_fns(env, batch: int, steps: int):
+def pgf_fns(env, batch: int, steps: int, overrides: dict | None = None):
     """Jitted reset and scan of `steps` auto-resetting PGF env steps with random actions."""
     import jax
     import jax.numpy as jp
 
-    from pgf_mjx.pgf import PGFConfig, PGFEnv
+    from pgf_mjx.pgf import PGFEnv, make_pgf_config
 
-    pe = PGFEnv(env, PGFConfig(auto_reset=True))
+    pe = PGFEnv(env, make_pgf_config(auto_reset=True, **(overrides or {})))
     n = env.n_pursuers
     limits = jp.array([env.cfg.max_turn, env.cfg.max_accel])
 
@@ -90,7 +90,9 @@ def pgf_fns(env, batch: int, steps: int):
     return jax.jit(jax.vmap(pe.reset)), run
 
 
-def bench_batched(arenas, batches, steps: int, repeats: int, n_layouts: int, pgf: bool = True) -> list[dict]:
+def bench_batched(
+    arenas, batches, steps: int, repeats: int, n_layouts: int, pgf: bool = True, overrides: dict | None = None
+) -> list[dict]:
     import jax
 
     rows = []
@@ -110,7 +112,7 @@ def bench_batched(arenas, batches, steps: int, repeats: int, n_layouts: int, pgf
             )
             row["ratio"] = row["sim_steps_per_s"] / row["physics_steps_per_s"]
             if pgf:
-                preset, prun = pgf_fns(env, batch, steps)
+                preset, prun = pgf_fns(env, batch, steps, overrides)
                 pstate = prun(preset(jax.random.split(jax.random.PRNGKey(0), batch)), jax.random.PRNGKey(2))
                 t_pgf = _time(prun, pstate, jax.random.PRNGKey(1), repeats=repeats)
                 row["pgf_steps_per_s"] = batch * steps / t_pgf
@@ -166,18 +168,33 @@ def main(argv=None) -> None:
     p.add_argument("--single", action="store_true", help="also time one unbatched environment")
     p.add_argument("--no-batched", action="store_true", help="skip the batched table")
     p.add_argument("--no-pgf", action="store_true", help="skip the PGF-layer step")
+    p.add_argument("--pgf", nargs="*", default=[], metavar="KEY=VALUE",
+                   help="PGFConfig overrides for the batched PGF row, e.g. tick_allocation=True")
     p.add_argument("--out", type=Path, default=None, help="write the results as JSON here")
     args = p.parse_args(argv)
     os.environ.setdefault("XLA_FLAGS", "--xla_cpu_enable_concurrency_optimized_scheduler=false")
+    import ast
+
     import jax
 
+    overrides = {}
+    for item in args.pgf:
+        if "=" not in item:
+            raise SystemExit(f"--pgf takes KEY=VALUE pairs, got {item!r}")
+        key, value = item.split("=", 1)
+        try:
+            overrides[key] = ast.literal_eval(value)
+        except (ValueError, SyntaxError):
+            overrides[key] = value
     device = jax.devices()[0]
     info = dict(device=str(device), device_kind=getattr(device, "device_kind", ""), jax=jax.__version__,
-                host=platform.node(), steps=args.steps)
+                host=platform.node(), steps=args.steps, pgf_overrides=overrides)
     print(f"device: {info['device_kind'] or info['device']}  jax {jax.__version__}", flush=True)
     result = dict(info=info, batched=[], single=[])
     if not args.no_batched:
-        result["batched"] = bench_batched(args.arenas, args.batch, args.steps, args.repeats, args.layouts, not args.no_pgf)
+        result["batched"] = bench_batched(
+            args.arenas, args.batch, args.steps, args.repeats, args.layouts, not args.no_pgf, overrides
+        )
     if args.single:
         result["single"] = bench_single(args.arenas, args.steps, args.repeats, args.layouts, not args.no_pgf)
     if args.out is not None:

@@ -50,8 +50,7 @@ from jaxtyping import Array, Bool, Float, Int
 from pgf_mjx import astar, belief, curriculum, frontier, hfsm, layout, observation, reward
 from pgf_mjx.config import _checked
 from pgf_mjx.env import PursuitEnv, State
-from pgf_mjx.grid import cell_centre, cell_of
-from pgf_mjx.physics import wrap_angle
+from pgf_mjx.grid import cell_of
 from pgf_mjx.wrappers import AutoResetWrapper
 
 GUIDANCE = ("astar", "euclidean", "none")
@@ -80,8 +79,7 @@ class PGFConfig:
     direct_radius: float = 3.0  # m: a target seen this step closer than this is steered at directly
     path_cells: int = 12  # path steps read off the field each step (>= lookahead / res + 2)
     n_candidates: int | None = None  # K; None = 2 N
-    suppression: bool = True  # 45 deg sector suppression (False: the "w/o Angle Suppression" ablation)
-    suppress_angle: float = math.pi / 4
+    suppression: bool = True  # 45 deg sector suppression, frontier.directional_fps (False: the "w/o Angle Suppression" ablation)
     w_angle: float = 2.0
     lock_radius: float = 1.0  # frontier cells this close to a teammate's locked goal are excluded
     frontier_map: str = "map"  # "map": the belief map's frontier; "observed": edge of the FOV-searched region (20x20 PID coverage at 200 steps: 66% vs 63%)
@@ -587,5 +585,5 @@ def body_frame(heading: Float[Array, " n"], vec: Float[Array, "n 2"]) -> Float[A
 
 __all__ = [
     "ALLOCATORS", "GUIDANCE", "Layer", "PGFConfig", "PGFEnv", "PGFState", "body_frame",
-    "make_pgf_config", "wrap_angle", "cell_centre",
+    "make_pgf_config",
 ]
