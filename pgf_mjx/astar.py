@@ -298,18 +298,26 @@ def lookahead_point(
     return jp.where(path_length(field, cells[0]) < UNREACHABLE, w_star, start_xy)
 
 
+def unit_vector(vec: Float[Array, "... 2"]) -> Float[Array, "... 2"]:
+    """`vec` / ||vec|| along the last axis; the zero vector where ||vec|| is below 1 um."""
+    sq = jp.sum(vec**2, axis=-1, keepdims=True)
+    ok = sq > _MIN_SQ_NORM
+    # the where-guarded rsqrt keeps NaN out of values and gradients for a zero vector
+    return jp.where(ok, vec * jax.lax.rsqrt(jp.where(ok, sq, 1.0)), 0.0)
+
+
+def body_frame(heading: Float[Array, "..."], vec: Float[Array, "... 2"]) -> Float[Array, "... 2"]:
+    """World-frame vectors R(-heading) vec in the body frame (x forward, y left)."""
+    c, s = jp.cos(heading), jp.sin(heading)
+    return jp.stack([c * vec[..., 0] + s * vec[..., 1], -s * vec[..., 0] + c * vec[..., 1]], axis=-1)
+
+
 def guidance(
     start_xy: Float[Array, "2"], heading: Float[Array, ""], waypoint_xy: Float[Array, "2"]
 ) -> Float[Array, "2"]:
     """v_guide = R(-heading) (w* - p) / ||w* - p||: unit direction to the waypoint in the body
     frame (x forward, y left); the zero vector when w* is (within 1 um of) p."""
-    delta = waypoint_xy - start_xy
-    sq = jp.sum(delta**2)
-    ok = sq > _MIN_SQ_NORM
-    # the where-guarded rsqrt keeps NaN out of values and gradients when w* == p
-    unit = jp.where(ok, delta * jax.lax.rsqrt(jp.where(ok, sq, 1.0)), 0.0)
-    c, s = jp.cos(heading), jp.sin(heading)
-    return jp.stack([c * unit[0] + s * unit[1], -s * unit[0] + c * unit[1]])
+    return body_frame(heading, unit_vector(waypoint_xy - start_xy))
 
 
 def euclidean_guidance(

@@ -25,7 +25,7 @@ import math
 import jax
 import jax.numpy as jp
 from flax import struct
-from jaxtyping import Array, Bool, Float, Int, Int8
+from jaxtyping import Array, Bool, Float, Int8
 
 from pgf_mjx.grid import cell_index, cell_of  # noqa: F401  (cell_of is part of this module's API)
 

@@ -43,27 +43,34 @@ def _time(fn, *args, repeats: int) -> float:
     return best
 
 
-def rollout_fns(env, batch: int, steps: int):
-    """Jitted scans of `steps` control steps for the physics floor and the full sim step."""
+def random_action_scan(step, env, batch: int, steps: int):
+    """Jitted `(state, key) -> state` running `steps` batched `step`s with uniform random pursuer
+    actions within the limits (the actions of the sim and pgf rows)."""
     import jax
     import jax.numpy as jp
 
-    from pgf_mjx import wrappers
-
-    auto = wrappers.AutoResetWrapper(env)
     n = env.n_pursuers
     limits = jp.array([env.cfg.max_turn, env.cfg.max_accel])
 
-    def sim_body(carry, _):
+    def body(carry, _):
         state, key = carry
         key, k = jax.random.split(key)
         action = jax.random.uniform(k, (batch, n, 2), minval=-1.0, maxval=1.0) * limits
-        return (jax.vmap(auto.step)(state, action), key), None
+        return (jax.vmap(step)(state, action), key), None
+
+    return jax.jit(lambda s, k: jax.lax.scan(body, (s, k), None, steps)[0][0])
+
+
+def rollout_fns(env, batch: int, steps: int):
+    """Jitted scans of `steps` control steps for the physics floor and the full sim step."""
+    import jax
+
+    from pgf_mjx import wrappers
 
     def phys_body(state, _):
         return jax.vmap(env.physics_step)(state), None
 
-    sim = jax.jit(lambda s, k: jax.lax.scan(sim_body, (s, k), None, steps)[0][0])
+    sim = random_action_scan(wrappers.AutoResetWrapper(env).step, env, batch, steps)
     phys = jax.jit(lambda s: jax.lax.scan(phys_body, s, None, steps)[0])
     reset = jax.jit(jax.vmap(env.reset))
     return reset, sim, phys
@@ -72,22 +79,11 @@ def rollout_fns(env, batch: int, steps: int):
 def pgf_fns(env, batch: int, steps: int, overrides: dict | None = None):
     """Jitted reset and scan of `steps` auto-resetting PGF env steps with random actions."""
     import jax
-    import jax.numpy as jp
 
     from pgf_mjx.pgf import PGFEnv, make_pgf_config
 
     pe = PGFEnv(env, make_pgf_config(auto_reset=True, **(overrides or {})))
-    n = env.n_pursuers
-    limits = jp.array([env.cfg.max_turn, env.cfg.max_accel])
-
-    def body(carry, _):
-        state, key = carry
-        key, k = jax.random.split(key)
-        action = jax.random.uniform(k, (batch, n, 2), minval=-1.0, maxval=1.0) * limits
-        return (jax.vmap(pe.step)(state, action), key), None
-
-    run = jax.jit(lambda s, k: jax.lax.scan(body, (s, k), None, steps)[0][0])
-    return jax.jit(jax.vmap(pe.reset)), run
+    return jax.jit(jax.vmap(pe.reset)), random_action_scan(pe.step, env, batch, steps)
 
 
 def bench_batched(

@@ -45,7 +45,7 @@ def main(argv=None) -> None:
         action = jax.vmap(lambda s: scripted.search_action(env, s))(state)
         nxt = venv.step(state, action)
         # finished episodes stay finished (no auto-reset): freeze them
-        nxt = jax.tree.map(lambda a, b: jp.where(state.done.reshape((-1,) + (1,) * (a.ndim - 1)), b, a), nxt, state)
+        nxt = wrappers.freeze_done(state, nxt)
         return nxt, (nxt.pose[:, :n, :2], nxt.done, nxt.terminated)
 
     @jax.jit

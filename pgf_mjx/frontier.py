@@ -256,6 +256,19 @@ def hungarian(
     return jp.where(ok, col, -1)
 
 
+def reserved_cells(
+    shape: tuple[int, int],
+    res: float,
+    locked_goals: Float[Array, "n 2"],
+    owners: Bool[Array, " n"],
+    lock_radius: float = 1.0,
+) -> Bool[Array, "h w"]:
+    """Cells whose centre lies within `lock_radius` of a goal held by an `owners` agent."""
+    h, w = shape
+    d2 = jp.sum((cell_centres(h, w, res)[:, None, :] - locked_goals[None, :, :]) ** 2, axis=-1)
+    return ((d2 < lock_radius**2) & owners.astype(bool)[None, :]).any(-1).reshape(h, w)
+
+
 def allocate(
     belief: Int[Array, "h w"],
     res: float,
@@ -288,21 +301,21 @@ def allocate(
       locked_goals: (N, 2) current sub-goals; locked: (N,) whether each one is held.
       k: number of candidates (static).
       v_max: agent speed for the travel-time term.
-      frontier: optional (H, W) candidate cells to use instead of `frontier_mask(belief)` (the
-        PGF layer falls back to stale cells once the frontier is exhausted).
+      frontier: optional (H, W) candidate cells to sample from instead of `frontier_mask(belief)`
+        minus the reserved cells; the caller has already removed what it reserves (the PGF layer
+        builds its candidates with `reserved_cells` and adds stale cells once the frontier runs
+        short).
     Returns:
       new_goals (N, 2): the assigned candidate where `got`, else `locked_goals` unchanged;
       got (N,): requester that received a goal (False for non-requesters, and for requesters
       when no valid candidate was left for them).
     """
     requesting = requesting.astype(bool)
-    h, w = belief.shape
-    owners = locked.astype(bool) & ~requesting
-    d2 = jp.sum((cell_centres(h, w, res)[:, None, :] - locked_goals[None, :, :]) ** 2, axis=-1)
-    reserved = ((d2 < lock_radius**2) & owners[None, :]).any(-1).reshape(h, w)
-    frontier = (frontier_mask(belief) if frontier is None else frontier.astype(bool)) & ~reserved
+    if frontier is None:
+        owners = locked.astype(bool) & ~requesting
+        frontier = frontier_mask(belief) & ~reserved_cells(belief.shape, res, locked_goals, owners, lock_radius)
     goals, valid = directional_fps(
-        frontier, res, agent_xy, requesting, k, suppression=suppression, relax=relax
+        frontier.astype(bool), res, agent_xy, requesting, k, suppression=suppression, relax=relax
     )
     cost = assignment_cost(agent_xy, agent_heading, goals, v_max, w_angle)
     col = hungarian(cost, row_active=requesting, col_available=valid)

@@ -79,11 +79,13 @@ def update_target_memory(
 ) -> HFSMState:
     """Refreshes the LKP and the top-level mode from this step's detections."""
     seen = jp.any(target_visible)
-    # velocity from two consecutive sightings (smoothed); unknown (0) after a gap
+    # velocity from two consecutive sightings (smoothed); kept through a gap while the LKP is
+    # valid; unknown (0) at a sighting with no valid LKP before it
     consecutive = seen & h.lkp_valid & (h.lkp_age == 0)
     measured = (target_xy - h.lkp) / cfg.control_dt
-    velocity = jp.where(consecutive, 0.5 * (h.lkp_velocity + measured), jp.where(seen, 0.0, h.lkp_velocity))
-    velocity = jp.where(seen & ~consecutive & h.lkp_valid, h.lkp_velocity, velocity)
+    velocity = jp.where(
+        consecutive, 0.5 * (h.lkp_velocity + measured), jp.where(seen & ~h.lkp_valid, 0.0, h.lkp_velocity)
+    )
     age = jp.where(seen, 0, h.lkp_age + 1)
     lkp = jp.where(seen, target_xy, h.lkp)
     reached = jp.any(jp.linalg.norm(agent_xy - lkp, axis=-1) < cfg.lkp_reached)

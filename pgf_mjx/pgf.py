@@ -181,10 +181,9 @@ class PGFState:
         return self.env.done
 
 
-def _body(heading: Float[Array, " n"], vec: Float[Array, "n 2"]) -> Float[Array, "n 2"]:
-    """World-frame vectors rotated into each agent's body frame (x forward, y left)."""
-    c, s = jp.cos(heading), jp.sin(heading)
-    return jp.stack([c * vec[:, 0] + s * vec[:, 1], -s * vec[:, 0] + c * vec[:, 1]], axis=-1)
+def _straight(xy: Float[Array, "n 2"], goal: Float[Array, "n 2"], p: int) -> Float[Array, "n p 2"]:
+    """`p` evenly spaced points from each agent to its goal (the path when there is no plan)."""
+    return xy[:, None] + jp.linspace(0.0, 1.0, p)[None, :, None] * (goal - xy)[:, None]
 
 
 def _grow(mask: Bool[Array, "... h w"], cells: int) -> Bool[Array, "... h w"]:
@@ -210,12 +209,6 @@ def _gated(pred: Bool[Array, ""], fn, fallback):
     return out
 
 
-def _unit(vec: Float[Array, "n 2"]) -> Float[Array, "n 2"]:
-    sq = jp.sum(vec**2, axis=-1, keepdims=True)
-    ok = sq > 1e-12
-    return jp.where(ok, vec * jax.lax.rsqrt(jp.where(ok, sq, 1.0)), 0.0)
-
-
 class PGFEnv:
     """A `PursuitEnv` with the PGF layer; see the module docstring.
 
@@ -233,9 +226,7 @@ class PGFEnv:
         self.k = 2 * n if cfg.n_candidates is None else cfg.n_candidates
         free = [layout.free_space_grid(env.bank.layout(i), 0.0, cfg.res) for i in range(env.n_layouts)]
         self._free = jp.asarray(np.stack(free))  # (layouts, h, w) true free cells, for coverage
-        ys = (np.arange(self.shape[0]) + 0.5) * cfg.res
-        xs = (np.arange(self.shape[1]) + 0.5) * cfg.res
-        self._centres = jp.asarray(np.stack(np.meshgrid(xs, ys), axis=-1), dtype=jp.float32)  # (h, w, 2)
+        self._centres = frontier.cell_centres(*self.shape, cfg.res).reshape(*self.shape, 2)  # (h, w, 2) world xy
 
     @property
     def n_pursuers(self) -> int:
@@ -277,7 +268,7 @@ class PGFEnv:
         layer, _ = self._update(self._fresh(es), es, tick)
         n = self.n_pursuers
         zeros = jp.zeros((n,))
-        info = {f"reward/{name}": zeros for name in self._term_names()}
+        info = {f"reward/{name}": zeros for name in reward.TERMS}
         info.update(coverage=self._coverage(layer, es), new_cells=jp.float32(0.0), pursuit=jp.float32(0.0))
         return PGFState(env=es, layer=layer, stage=stage, tick=tick, obs=self._observe(layer, es), reward=zeros, info=info)
 
@@ -317,7 +308,7 @@ class PGFEnv:
             speed=nxt.speed[:n],
             phi=jp.where(ok, phi, 0.0),
             phi_next=jp.where(ok, phi_next, 0.0),
-            v_guide=_body(nxt.pose[:n, 2], state.layer.guide_world),
+            v_guide=astar.body_frame(nxt.pose[:n, 2], state.layer.guide_world),
             exploring=exploring,
             new_cells=new_cells,
             goal_progress=jp.where(same_goal, progress, 0.0),
@@ -336,9 +327,6 @@ class PGFEnv:
         )
 
     # -- the layer -----------------------------------------------------------------------------
-    def _term_names(self) -> tuple[str, ...]:
-        return ("time", "capture", "collision", "static", "potential", "align", "explore")
-
     def _fresh(self, es: State) -> Layer:
         n = self.n_pursuers
         xy = es.pose[:n, :2]
@@ -399,8 +387,7 @@ class PGFEnv:
         goal (within `lock_radius`); when fewer are left than there are agents (the map is known
         but the evader keeps moving), the known-free cells the team has not sensed recently join."""
         cfg = self.cfg
-        d2 = jp.sum((self._centres[None] - owned_goals[:, None, None]) ** 2, axis=-1)
-        reserved = jp.any((d2 < cfg.lock_radius**2) & owned[:, None, None], axis=0)
+        reserved = frontier.reserved_cells(self.shape, cfg.res, owned_goals, owned, cfg.lock_radius)
         if cfg.frontier_map == "observed":
             # the edge of the searched region: observed cells next to unobserved ones that no ray
             # has found occupied (the lidar's 10 m reach runs far ahead of the 2 m detection disc,
@@ -426,12 +413,16 @@ class PGFEnv:
                 frontier=cand,
             )
         # greedy: every requester takes its nearest candidate cell, no coordination
-        front = cand.reshape(-1)
+        nearest, any_left = self._nearest(jp.broadcast_to(cand, (xy.shape[0], *self.shape)), xy)
+        got = requesting & any_left
+        return jp.where(got[:, None], nearest, locked_goals), got
+
+    def _nearest(self, cand: Bool[Array, "n h w"], xy: Float[Array, "n 2"]):
+        """Per agent, the centre of its nearest `cand` cell, and whether it has any."""
         centres = self._centres.reshape(-1, 2)
+        flat = cand.reshape(xy.shape[0], -1)
         d2 = jp.sum((centres[None] - xy[:, None]) ** 2, axis=-1)
-        idx = jp.argmin(jp.where(front[None], d2, jp.inf), axis=-1)
-        got = requesting & jp.any(front)
-        return jp.where(got[:, None], centres[idx], locked_goals), got
+        return centres[jp.argmin(jp.where(flat, d2, jp.inf), axis=-1)], jp.any(flat, axis=-1)
 
     def _sweep_target(self, bel, xy, goal, prev: hfsm.HFSMState):
         """Greedy Local Sweep: the nearest cell within `sweep_radius` of the locked goal that a ray
@@ -445,14 +436,11 @@ class PGFEnv:
         left = (~bel.observed) & (bel.team == belief.FREE) & clear
         centres = self._centres
         near_goal = jp.sum((centres[None] - goal[:, None, None]) ** 2, axis=-1) < cfg.sweep_radius**2
-        cand = (left[None] & near_goal).reshape(xy.shape[0], -1)
-        d2 = jp.sum((centres.reshape(-1, 2)[None] - xy[:, None]) ** 2, axis=-1)
-        idx = jp.argmin(jp.where(cand, d2, jp.inf), axis=-1)
-        nearest = centres.reshape(-1, 2)[idx]
+        nearest, any_left = self._nearest(left[None] & near_goal, xy)
         was = (prev.mode == hfsm.EXPLORATION) & (prev.phase == hfsm.SWEEP)
         c = cell_of(prev.subgoal, cfg.res, self.shape)
         keep = was & left[c[:, 0], c[:, 1]]
-        return jp.where(keep[:, None], prev.subgoal, nearest), jp.any(cand, axis=-1) | keep
+        return jp.where(keep[:, None], prev.subgoal, nearest), any_left | keep
 
     def _blocked(self, layer: Layer, xy, goal) -> Bool[Array, "n h w"]:
         """Planning occupancy per agent: its map's occupied cells, its own cell and its goal cell
@@ -468,14 +456,14 @@ class PGFEnv:
         n = xy.shape[0]
         goal = layer.hfsm.subgoal
         if cfg.guidance != "astar":
-            direction = _unit(goal - xy)
+            direction = astar.unit_vector(goal - xy)
             dist = jp.linalg.norm(goal - xy, axis=-1)
             if cfg.guidance == "none":
                 direction, dist = jp.zeros_like(direction), jp.zeros_like(dist)
             return layer.replace(
                 plan_goal=goal, plan_age=jp.zeros((n,), jp.int32),
-                path=xy[:, None] + jp.linspace(0.0, 1.0, layer.path.shape[1])[None, :, None] * (goal - xy)[:, None],
-                waypoint=goal, v_guide=_body(heading, direction), guide_world=direction,
+                path=_straight(xy, goal, layer.path.shape[1]),
+                waypoint=goal, v_guide=astar.body_frame(heading, direction), guide_world=direction,
                 distance=dist, reachable=jp.ones((n,), bool), planned=jp.ones((n,), bool),
             )
         goal_cell = cell_of(goal, cfg.res, self.shape)
@@ -500,20 +488,20 @@ class PGFEnv:
         reachable = planned & (dist < astar.UNREACHABLE)
         # no path (goal walled off in the map, or the agent's cell was blocked at plan time), or no
         # plan yet (a fresh episode before the next tick): head straight for the goal
-        straight = _unit(plan_goal - xy) if cfg.sync_replan else _unit(goal - xy)
-        direction = jp.where(reachable[:, None], _unit(w_star - xy), jp.where(planned[:, None], straight, _unit(goal - xy)))
+        straight = astar.unit_vector(plan_goal - xy) if cfg.sync_replan else astar.unit_vector(goal - xy)
+        direction = jp.where(reachable[:, None], astar.unit_vector(w_star - xy), jp.where(planned[:, None], straight, astar.unit_vector(goal - xy)))
         # close pursuit of a target seen this step: straight at the current (led) sub-goal, since
         # the latched plan lags a target that moves 0.26 m per step
         h = layer.hfsm
         close = (h.mode == hfsm.PURSUIT) & (h.lkp_age == 0) & (jp.linalg.norm(goal - xy, axis=-1) < cfg.direct_radius)
-        direction = jp.where(close[:, None], _unit(goal - xy), direction)
+        direction = jp.where(close[:, None], astar.unit_vector(goal - xy), direction)
         euclid = jp.linalg.norm(jp.where(planned[:, None], plan_goal, goal) - xy, axis=-1)
         return layer.replace(
             field=field, plan_goal=jp.where(planned[:, None], plan_goal, goal),
             plan_age=jp.where(need, 0, layer.plan_age + 1),
-            path=jp.where(planned[:, None, None], path, xy[:, None] + jp.linspace(0.0, 1.0, path.shape[1])[None, :, None] * (goal - xy)[:, None]),
+            path=jp.where(planned[:, None, None], path, _straight(xy, goal, path.shape[1])),
             waypoint=jp.where(reachable[:, None], w_star, jp.where(planned[:, None], plan_goal, goal)),
-            v_guide=_body(heading, direction), guide_world=direction,
+            v_guide=astar.body_frame(heading, direction), guide_world=direction,
             distance=jp.where(reachable, dist, euclid), reachable=reachable | ~planned, planned=planned,
         )
 
@@ -545,11 +533,11 @@ class PGFEnv:
         xy, heading = es.pose[:n, :2], es.pose[:n, 2]
         h = layer.hfsm
         scale = observation.RANGE
-        lkp_rel = jp.where(h.lkp_valid, 1.0, 0.0) * _body(heading, (h.lkp[None] - xy) / scale)
+        lkp_rel = jp.where(h.lkp_valid, 1.0, 0.0) * astar.body_frame(heading, (h.lkp[None] - xy) / scale)
         visible = es.sensors.target_visible
-        target_rel = jp.where(visible[:, None], _body(heading, (es.pose[n, :2][None] - xy) / scale), 0.0)
+        target_rel = jp.where(visible[:, None], astar.body_frame(heading, (es.pose[n, :2][None] - xy) / scale), 0.0)
         guided = cfg.guidance != "none"
-        subgoal = _body(heading, (h.subgoal - xy) / scale) if guided else jp.zeros((n, 2))
+        subgoal = astar.body_frame(heading, (h.subgoal - xy) / scale) if guided else jp.zeros((n, 2))
         dist = jp.minimum(layer.distance / scale, 5.0) if guided else jp.zeros((n,))
         phase = jax.nn.one_hot(h.phase, 3) if guided else jp.zeros((n, 3))
         patches = jax.vmap(lambda b, p: belief.local_patch(b, p, cfg.res))(layer.belief.belief, xy)
@@ -578,12 +566,7 @@ class PGFEnv:
         return observation.build(parts, n)
 
 
-def body_frame(heading: Float[Array, " n"], vec: Float[Array, "n 2"]) -> Float[Array, "n 2"]:
-    """World vectors in each agent's body frame (public alias used by controllers)."""
-    return _body(heading, vec)
-
-
 __all__ = [
-    "ALLOCATORS", "GUIDANCE", "Layer", "PGFConfig", "PGFEnv", "PGFState", "body_frame",
+    "ALLOCATORS", "GUIDANCE", "Layer", "PGFConfig", "PGFEnv", "PGFState",
     "make_pgf_config",
 ]

@@ -29,8 +29,9 @@ import jax.numpy as jp
 from jaxtyping import Array, Float
 
 from pgf_mjx import belief
+from pgf_mjx.astar import body_frame
 from pgf_mjx.grid import cell_of
-from pgf_mjx.pgf import PGFEnv, PGFState, body_frame
+from pgf_mjx.pgf import PGFEnv, PGFState
 
 
 def repulsion(

@@ -19,6 +19,10 @@ from jaxtyping import Array, Bool, Float
 from pgf_mjx.curriculum import Stage
 
 
+TERMS = ("time", "capture", "collision", "static", "potential", "align", "explore")
+"""The names of `terms`' entries, in order (logged as `reward/<name>`)."""
+
+
 @dataclasses.dataclass(frozen=True)
 class RewardConfig:
     gamma: float = 0.99  # the discount of the potential shaping (the learner's gamma)

@@ -88,10 +88,9 @@ def starts(pe, n: int, seed: int):
 def run(pe, method: str, n: int, seed: int, steps: int):
     """Rolls out `n` episodes at once; returns per-episode outcomes and the coverage curve."""
     import jax
-    import jax.numpy as jp
     import numpy as np
 
-    from pgf_mjx import pid
+    from pgf_mjx import pid, wrappers
 
     lay, pose = starts(pe, n, seed)
     keys = jax.random.split(jax.random.PRNGKey(seed + 1), n)
@@ -107,7 +106,7 @@ def run(pe, method: str, n: int, seed: int, steps: int):
         a = jax.vmap(policy)(s, jax.random.split(k, n))
         nxt = jax.vmap(pe.step)(s, a)
         # finished episodes stay as they ended
-        nxt = jax.tree.map(lambda x, y: jp.where(s.done.reshape((-1,) + (1,) * (x.ndim - 1)), y, x), nxt, s)
+        nxt = wrappers.freeze_done(s, nxt)
         return (nxt, key), nxt.info["coverage"]
 
     @jax.jit

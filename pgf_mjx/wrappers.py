@@ -64,3 +64,10 @@ class VmapWrapper:
 
     def __getattr__(self, name):
         return getattr(self.env, name)
+
+
+def freeze_done(state, nxt):
+    """`nxt` with the environments already done in `state` kept as they ended (a batch of
+    episodes run without auto-reset, each frozen at its last step)."""
+    done = state.done
+    return jax.tree.map(lambda a, b: jp.where(done.reshape((-1,) + (1,) * (a.ndim - 1)), b, a), nxt, state)
