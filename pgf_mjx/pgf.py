@@ -180,6 +180,16 @@ class PGFState:
     def done(self) -> Bool[Array, ""]:
         return self.env.done
 
+    @property
+    def terminated(self) -> Bool[Array, ""]:
+        """The step captured the evader (under auto-reset: the episode that just ended did)."""
+        return self.env.terminated
+
+    @property
+    def truncated(self) -> Bool[Array, ""]:
+        """The step hit the time limit without a capture (a learner bootstraps here)."""
+        return self.env.truncated
+
 
 def _straight(xy: Float[Array, "n 2"], goal: Float[Array, "n 2"], p: int) -> Float[Array, "n p 2"]:
     """`p` evenly spaced points from each agent to its goal (the path when there is no plan)."""
@@ -239,6 +249,11 @@ class PGFEnv:
     @property
     def action_size(self) -> int:
         return self.env.action_size
+
+    @property
+    def action_scale(self) -> tuple[float, float]:
+        """Largest |dtheta| (rad) and |dv| (m/s) per step: a policy's [-1, 1] action times this."""
+        return (self.env.cfg.max_turn, self.env.cfg.max_accel)
 
     def free_mask(self, layout_index: jax.Array) -> Bool[Array, "h w"]:
         """Cells of the layout whose centre is not inside an obstacle (coverage denominator)."""

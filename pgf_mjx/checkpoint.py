@@ -1,0 +1,160 @@
+"""Checkpoints of the trainer (flax serialization, msgpack), and the inference-policy loader.
+
+Two kinds, both plain files in a run folder:
+
+- `resume/`: the whole `TrainState` (parameters, Adam state, observation normalizer, curriculum
+  stage and its counters, RNG key) as `state.msgpack.NN` parts of at most `PART_BYTES` each (a full
+  state is ≈ 22 MB, and the GPU machine returns files of ≤ 16 MiB), plus `meta.json` (the
+  config, the update count and a checksum). Written to a temporary folder and renamed, so a run
+  killed while saving leaves the previous checkpoint intact.
+- `policy.msgpack` + `policy.json`: parameters and normalizer only (≈ 7.5 MB), with the network
+  and env settings needed to rebuild it. `load_policy` turns them into a deterministic inference
+  function for evaluation and rendering.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import os
+import shutil
+from pathlib import Path
+from typing import Any
+
+import jax
+import jax.numpy as jp
+from brax.training.acme import running_statistics
+from flax import serialization
+from jaxtyping import Array, Float
+
+PART_BYTES = 15 * 2**20
+RESUME = "resume"
+
+
+def _config_dict(cfg) -> dict[str, Any]:
+    return {k: list(v) if isinstance(v, tuple) else v for k, v in dataclasses.asdict(cfg).items()}
+
+
+def save_resume(run_dir: str | Path, ts, cfg, extra: dict | None = None) -> Path:
+    """Writes `ts` (a `mappo.TrainState`) under `run_dir/resume/`."""
+    run_dir = Path(run_dir)
+    data = serialization.to_bytes(jax.device_get(ts))
+    tmp = run_dir / f".{RESUME}.tmp"
+    shutil.rmtree(tmp, ignore_errors=True)
+    tmp.mkdir(parents=True)
+    parts = [data[i : i + PART_BYTES] for i in range(0, len(data), PART_BYTES)]
+    for i, part in enumerate(parts):
+        (tmp / f"state.msgpack.{i:02d}").write_bytes(part)
+    meta = {
+        "update": int(ts.update), "stage": int(ts.stage), "env_steps": int(ts.env_steps),
+        "parts": len(parts), "bytes": len(data), "sha256": hashlib.sha256(data).hexdigest(),
+        "config": _config_dict(cfg), **(extra or {}),
+    }
+    (tmp / "meta.json").write_text(json.dumps(meta, indent=1))
+    final = run_dir / RESUME
+    old = run_dir / f".{RESUME}.old"
+    shutil.rmtree(old, ignore_errors=True)
+    if final.exists():
+        os.replace(final, old)
+    os.replace(tmp, final)
+    shutil.rmtree(old, ignore_errors=True)
+    return final
+
+
+def load_resume(run_dir: str | Path, template, cfg) -> tuple[Any, dict]:
+    """The `TrainState` saved under `run_dir/resume/`, restored into `template`'s structure.
+
+    Raises:
+      FileNotFoundError: no checkpoint there (says what to run instead).
+      ValueError: parts missing or corrupt, or saved by a different configuration.
+    """
+    folder = Path(run_dir) / RESUME
+    meta_path = folder / "meta.json"
+    if not meta_path.exists():
+        raise FileNotFoundError(
+            f"no resume checkpoint in {folder} (expected meta.json and state.msgpack.NN); "
+            "start without --resume, or point --run-dir at the folder of an earlier run"
+        )
+    meta = json.loads(meta_path.read_text())
+    parts = [folder / f"state.msgpack.{i:02d}" for i in range(meta["parts"])]
+    missing = [p.name for p in parts if not p.exists()]
+    if missing:
+        raise ValueError(f"checkpoint {folder} is incomplete: missing {missing}")
+    data = b"".join(p.read_bytes() for p in parts)
+    if hashlib.sha256(data).hexdigest() != meta["sha256"]:
+        raise ValueError(f"checkpoint {folder} is corrupt (checksum mismatch); copy its parts again")
+    saved, now = meta["config"], _config_dict(cfg)
+    changed = {k: (saved.get(k), v) for k, v in now.items() if saved.get(k) != v and k not in RESUMABLE_CHANGES}
+    if changed:
+        raise ValueError(
+            f"checkpoint {folder} was written with a different config: {changed} (saved, now); "
+            "resume with the same preset and overrides, or start a new --run-dir"
+        )
+    return serialization.from_bytes(jax.device_get(template), data), meta
+
+
+# config keys a resumed run may change (bookkeeping, not the computation)
+RESUMABLE_CHANGES = ("log_every", "n_devices")
+
+
+def save_policy(path: str | Path, params, normalizer, cfg, obs_size: int, action_scale) -> Path:
+    """Parameters and observation normalizer for inference: `path/policy.msgpack` + `policy.json`."""
+    path = Path(path)
+    path.mkdir(parents=True, exist_ok=True)
+    blob = {"params": jax.device_get(params), "mean": jax.device_get(normalizer.mean), "std": jax.device_get(normalizer.std)}
+    (path / "policy.msgpack").write_bytes(serialization.to_bytes(blob))
+    info = {
+        "obs_size": obs_size, "hidden": cfg.hidden, "shared_trunk": cfg.shared_trunk,
+        "normalize_observations": cfg.normalize_observations, "action_scale": list(action_scale),
+        "config": _config_dict(cfg),
+    }
+    (path / "policy.json").write_text(json.dumps(info, indent=1))
+    return path
+
+
+@dataclasses.dataclass(frozen=True)
+class Policy:
+    """A trained policy for inference: `h = init(batch)`, then `h, action = step(h, obs)` with
+    obs (batch, obs_size) (agents folded in) and actions already scaled to the env's units.
+    Deterministic (the tanh of the Gaussian mean). Both are pure and jit/vmap-able."""
+
+    nets: Any
+    params: Any
+    mean: Float[Array, " obs"]
+    std: Float[Array, " obs"]
+    normalize: bool
+    action_scale: tuple[float, float]
+    info: dict
+
+    def init(self, batch: int) -> Float[Array, "b hs"]:
+        return self.nets.initial_hidden(batch)
+
+    def step(self, h, obs):
+        if obs.shape[-1] != self.mean.shape[0]:
+            raise ValueError(f"policy takes observations of size {self.mean.shape[0]}, got shape {obs.shape}")
+        if self.normalize:
+            obs = running_statistics.normalize(obs, running_statistics.NestedMeanStd(mean=self.mean, std=self.std))
+        h, logits, _ = self.nets.apply(self.params, h, obs)
+        return h, self.nets.dist.mode(logits) * jp.asarray(self.action_scale, jp.float32)
+
+
+def load_policy(path: str | Path) -> Policy:
+    """The inference policy saved by `save_policy` (a folder holding policy.msgpack and policy.json)."""
+    from pgf_mjx.networks import make_networks
+
+    path = Path(path)
+    if not (path / "policy.json").exists() or not (path / "policy.msgpack").exists():
+        raise FileNotFoundError(
+            f"no policy in {path}: expected policy.msgpack and policy.json (written by "
+            "train/mjx_train.py into its run folder, or committed under checkpoints/)"
+        )
+    info = json.loads((path / "policy.json").read_text())
+    nets = make_networks(info["obs_size"], len(info["action_scale"]), info["hidden"], info["shared_trunk"])
+    template = {
+        "params": nets.init(jax.random.PRNGKey(0)),
+        "mean": jp.zeros((info["obs_size"],)), "std": jp.ones((info["obs_size"],)),
+    }
+    blob = serialization.from_bytes(template, (path / "policy.msgpack").read_bytes())
+    return Policy(nets=nets, params=blob["params"], mean=jp.asarray(blob["mean"]), std=jp.asarray(blob["std"]),
+                  normalize=info["normalize_observations"], action_scale=tuple(info["action_scale"]), info=info)

@@ -1,0 +1,687 @@
+"""Shared recurrent MAPPO, adapted from Brax PPO (`brax.training.agents.ppo`).
+
+Taken from Brax as they are: the running observation statistics (`acme.running_statistics`), the
+tanh-Gaussian action distribution (`distribution.NormalTanhDistribution`), GAE
+(`ppo.losses.compute_gae`, with its truncation handling) and the clipped-surrogate loss structure.
+Changed for a recurrent, multi-agent policy (see MJX_NOTES.md, "Brax PPO 0.14.2"):
+
+- agents are folded into the batch by one `batchify` / `unbatchify` / `per_agent` trio: the
+  sequence index is `env * n_agents + agent` for observations, actions, rewards, dones and hidden
+  states alike (parameter sharing, a decentralized critic on the agent's own observation);
+- the GRU state is carried through the rollout scan and zeroed after every step that ended an
+  episode (the env auto-resets inside its step); each unroll stores its initial hidden state, and
+  the loss replays every sequence from it (`Networks.unroll`: backpropagation through time);
+- minibatches are sets of whole sequences (shuffled over sequences, never across time);
+- data parallelism through `jax.sharding`: the env batch is split over a 1-D device mesh and the
+  parameters replicated; the code is written for the global batch, so one device or eight run the
+  same computation (no pmap, which breaks on JAX 0.11).
+
+The trainer is small functions (`make_networks` in `networks.py`, `rollout`, `compute_gae`, `loss`,
+`sgd_epochs`, `update`) and a host loop (`train`) that runs the curriculum, logs and checkpoints.
+Episodes restart at every checkpoint boundary (`checkpoint_every` updates), so a checkpoint holds
+no env state and `--resume` reproduces an uninterrupted run exactly.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+from typing import Any, Callable
+
+import jax
+import jax.numpy as jp
+import numpy as np
+import optax
+from brax.training.acme import running_statistics, specs
+from brax.training.agents.ppo import losses as brax_losses
+from flax import struct
+from jax.sharding import Mesh, NamedSharding, PartitionSpec as P
+from jaxtyping import Array, Bool, Float
+
+from pgf_mjx import curriculum
+from pgf_mjx.networks import Networks, make_networks
+
+
+# -- configuration ------------------------------------------------------------------------------
+
+
+@dataclasses.dataclass(frozen=True)
+class TrainConfig:
+    """Everything a training run depends on. `PRESETS` holds named variants; the defaults are the
+    CPU-sized "embedded default" that runs in a few minutes on a laptop."""
+
+    seed: int = 0
+    # env: "pgf" (PGFEnv on the fixed 10x10 training map) or "fast" (fast_env.FastEnv, for smoke runs)
+    env: str = "pgf"
+    guidance: str = "astar"  # PGFConfig.guidance: "astar" (PGF-MAPPO), "euclidean", "none" (Vanilla)
+    allocator: str = "dfa"
+    suppression: bool = True
+    # rollout
+    num_envs: int = 32
+    unroll_length: int = 16
+    # PPO (Brax's names and, where they suit, its defaults)
+    num_minibatches: int = 4
+    num_epochs: int = 2
+    learning_rate: float = 3e-4
+    max_grad_norm: float = 0.5
+    discount: float = 0.99  # gamma; also the potential shaping's gamma
+    gae_lambda: float = 0.95
+    clip_epsilon: float = 0.2
+    entropy_cost: float = 1e-3
+    vf_coef: float = 0.5
+    # the composite reward reaches +6000 on a clean capture: scaled before GAE
+    reward_scaling: float = 0.01
+    normalize_advantage: bool = True
+    normalize_observations: bool = True
+    # network
+    hidden: int = 512
+    shared_trunk: bool = True
+    # curriculum: env steps per stage (0-based stages first_stage..4); a stage also ends once the
+    # smoothed capture rate reaches advance_success (None: budgets only) after min_stage_fraction
+    # of its budget
+    stage_steps: tuple[int, ...] = (4096, 4096, 4096, 4096, 4096)
+    first_stage: int = 0
+    advance_success: float | None = 0.9
+    min_stage_fraction: float = 0.1
+    success_smoothing: float = 0.8  # EMA factor of the per-update capture rate
+    # bookkeeping
+    checkpoint_every: int = 10  # updates per segment (episodes restart at segment boundaries)
+    log_every: int = 1
+    n_devices: int | None = None  # None: every local device
+
+    def __post_init__(self):
+        if self.env not in ("pgf", "fast"):
+            raise ValueError(f"env must be 'pgf' or 'fast', got {self.env!r}")
+        if len(self.stage_steps) != curriculum.N_STAGES:
+            raise ValueError(f"stage_steps needs {curriculum.N_STAGES} budgets (one per stage), got {self.stage_steps}")
+        if not 0 <= self.first_stage < curriculum.N_STAGES:
+            raise ValueError(f"first_stage must be in [0, {curriculum.N_STAGES - 1}], got {self.first_stage}")
+        for name in ("num_envs", "unroll_length", "num_minibatches", "num_epochs", "checkpoint_every", "log_every", "hidden"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
+        if self.advance_success is not None and not 0 < self.advance_success <= 1:
+            raise ValueError(f"advance_success must be in (0, 1] or None, got {self.advance_success}")
+
+    @property
+    def steps_per_update(self) -> int:
+        return self.num_envs * self.unroll_length
+
+    @property
+    def total_env_steps(self) -> int:
+        return int(sum(self.stage_steps[self.first_stage :]))
+
+
+PRESETS: dict[str, dict[str, Any]] = {
+    "default": {},
+    # the full GPU run (one H100/H200): 4096 arenas x 3 pursuers, 32-step unrolls
+    "paper": dict(
+        num_envs=4096, unroll_length=32, num_minibatches=4, num_epochs=4, entropy_cost=5e-3,
+        stage_steps=(6_000_000, 6_000_000, 8_000_000, 10_000_000, 20_000_000),
+        checkpoint_every=20, log_every=5,
+    ),
+    # seconds on a CPU: the tiny env, for checking the machinery
+    # (its rewards are O(1) per step: no scaling)
+    "smoke": dict(env="fast", num_envs=8, unroll_length=8, num_minibatches=2, num_epochs=2, hidden=32,
+                  learning_rate=3e-3, reward_scaling=1.0, stage_steps=(256, 256, 256, 256, 256), checkpoint_every=4),
+}
+
+
+def _parse(field: dataclasses.Field, text: str):
+    kind = field.type if isinstance(field.type, str) else getattr(field.type, "__name__", str(field.type))
+    if "tuple" in kind:
+        return tuple(int(float(v)) for v in text.split(","))
+    if text in ("None", "none") and "None" in kind:
+        return None
+    if kind.startswith("bool"):
+        if text.lower() not in ("true", "false", "1", "0"):
+            raise ValueError(f"{field.name} takes true/false, got {text!r}")
+        return text.lower() in ("true", "1")
+    if kind.startswith("int"):
+        return int(float(text))
+    if kind.startswith("float"):
+        return float(text)
+    return text
+
+
+def make_train_config(preset: str = "default", overrides: dict[str, Any] | None = None, **kw: Any) -> TrainConfig:
+    """A preset with overrides (values may be strings from the command line, "a=1"-style).
+    Unknown presets or keys fail with the valid ones."""
+    if preset not in PRESETS:
+        raise ValueError(f"unknown preset {preset!r}; presets: {sorted(PRESETS)}")
+    fields = {f.name: f for f in dataclasses.fields(TrainConfig)}
+    values = dict(PRESETS[preset])
+    for key, value in {**(overrides or {}), **kw}.items():
+        if key not in fields:
+            raise ValueError(f"unknown TrainConfig key {key!r}; valid keys: {sorted(fields)}")
+        values[key] = _parse(fields[key], value) if isinstance(value, str) else value
+    return TrainConfig(**values)
+
+
+def make_env(cfg: TrainConfig):
+    """The training env of `cfg`: the PGF layer on the fixed 10x10 map, auto-resetting."""
+    if cfg.env == "fast":
+        from pgf_mjx.fast_env import FastEnv
+
+        return FastEnv()
+    from pgf_mjx.config import make_config
+    from pgf_mjx.env import PursuitEnv
+    from pgf_mjx.pgf import PGFEnv, make_pgf_config
+
+    pgf_cfg = make_pgf_config(
+        auto_reset=True, guidance=cfg.guidance, allocator=cfg.allocator, suppression=cfg.suppression,
+        reward=dataclasses.replace(make_pgf_config().reward, gamma=cfg.discount),
+    )
+    return PGFEnv(PursuitEnv(make_config()), pgf_cfg)
+
+
+# -- agents folded into the batch ---------------------------------------------------------------
+
+
+def batchify(x: Float[Array, "b n ..."]) -> Float[Array, "bn ..."]:
+    """(envs, agents, ...) -> (envs * agents, ...): row `env * n_agents + agent`."""
+    return x.reshape((x.shape[0] * x.shape[1],) + x.shape[2:])
+
+
+def unbatchify(x: Float[Array, "bn ..."], n_agents: int) -> Float[Array, "b n ..."]:
+    """Inverse of `batchify`."""
+    if x.shape[0] % n_agents:
+        raise ValueError(f"leading axis {x.shape[0]} is not a multiple of n_agents={n_agents}")
+    return x.reshape((x.shape[0] // n_agents, n_agents) + x.shape[1:])
+
+
+def per_agent(x: Float[Array, "b ..."], n_agents: int) -> Float[Array, "bn ..."]:
+    """An env-level array (done, terminated, ...) repeated for each agent, in `batchify`'s order."""
+    return batchify(jp.broadcast_to(x[:, None], (x.shape[0], n_agents) + x.shape[1:]))
+
+
+# -- state --------------------------------------------------------------------------------------
+
+
+@struct.dataclass
+class TrainState:
+    params: Any
+    opt_state: Any
+    normalizer: running_statistics.RunningStatisticsState
+    key: jax.Array
+    stage: jax.Array  # curriculum stage (0-based), runtime data of the env
+    update: jax.Array  # updates done
+    env_steps: jax.Array
+    stage_env_steps: jax.Array
+    success: jax.Array  # smoothed capture rate in the current stage
+
+
+@struct.dataclass
+class Carry:
+    """What the rollout carries from one update to the next (never checkpointed)."""
+
+    env_state: Any  # batched env state (B, ...)
+    hidden: Float[Array, "bn hs"]
+    episode_return: Float[Array, " b"]  # team-mean return of the running episodes
+    episode_length: Float[Array, " b"]
+
+
+@struct.dataclass
+class Batch:
+    """One unroll, time-major, S = envs * agents sequences."""
+
+    obs: Float[Array, "t1 s obs"]  # T + 1 observations (the last one bootstraps)
+    raw_action: Float[Array, "t s a"]  # pre-tanh samples
+    log_prob: Float[Array, "t s"]
+    reward: Float[Array, "t s"]
+    termination: Float[Array, "t s"]
+    truncation: Float[Array, "t s"]
+    done: Bool[Array, "t s"]
+    hidden0: Float[Array, "s hs"]
+
+
+# -- the pieces ---------------------------------------------------------------------------------
+
+
+def compute_gae(
+    truncation: Float[Array, "t s"],
+    termination: Float[Array, "t s"],
+    rewards: Float[Array, "t s"],
+    values: Float[Array, "t s"],
+    bootstrap_value: Float[Array, " s"],
+    gae_lambda: float,
+    discount: float,
+):
+    """GAE targets and advantages (Brax's `compute_gae`): terminations cut the bootstrap,
+    truncated steps (time limit; the next observation is already a new episode's) get zero
+    advantage and their value target is the value itself."""
+    return brax_losses.compute_gae(
+        truncation=truncation, termination=termination, rewards=rewards, values=values,
+        bootstrap_value=bootstrap_value, lambda_=gae_lambda, discount=discount,
+    )
+
+
+def _normalize(normalizer, obs, cfg: TrainConfig):
+    if not cfg.normalize_observations:
+        return obs
+    return running_statistics.normalize(obs, normalizer)
+
+
+def rollout(env, nets: Networks, cfg: TrainConfig, params, normalizer, carry: Carry, key: jax.Array):
+    """`cfg.unroll_length` steps of every env under the stochastic policy.
+
+    Returns:
+      the carry after the unroll, the `Batch`, and per-step metrics summed over the unroll.
+    """
+    n = env.n_pursuers
+    scale = jp.asarray(env.action_scale, jp.float32)
+
+    def step(c: Carry, k):
+        es = c.env_state
+        obs = batchify(es.obs)
+        h, logits, _ = nets.apply(params, c.hidden, _normalize(normalizer, obs, cfg))
+        raw = nets.dist.sample_no_postprocessing(logits, k)
+        log_prob = nets.dist.log_prob(logits, raw)
+        action = unbatchify(nets.dist.postprocess(raw), n) * scale
+        nxt = jax.vmap(env.step)(es, action)
+        done = nxt.done
+        h = jp.where(per_agent(done, n)[:, None], 0.0, h)
+        ret = c.episode_return + jp.mean(nxt.reward, axis=-1)
+        length = c.episode_length + 1.0
+        out = dict(
+            obs=obs, raw_action=raw, log_prob=log_prob, reward=batchify(nxt.reward),
+            termination=per_agent(nxt.terminated, n).astype(jp.float32),
+            truncation=per_agent(nxt.truncated, n).astype(jp.float32), done=per_agent(done, n),
+        )
+        stats = dict(
+            episodes=jp.sum(done), captures=jp.sum(nxt.terminated),
+            episode_return=jp.sum(jp.where(done, ret, 0.0)), episode_length=jp.sum(jp.where(done, length, 0.0)),
+            **{k_: jp.mean(v) for k_, v in nxt.info.items()},
+        )
+        c = Carry(env_state=nxt, hidden=h, episode_return=jp.where(done, 0.0, ret),
+                  episode_length=jp.where(done, 0.0, length))
+        return c, (out, stats)
+
+    last, (data, stats) = jax.lax.scan(step, carry, jax.random.split(key, cfg.unroll_length))
+    obs = jp.concatenate([data["obs"], batchify(last.env_state.obs)[None]], axis=0)
+    batch = Batch(
+        obs=obs, raw_action=data["raw_action"], log_prob=data["log_prob"], reward=data["reward"],
+        termination=data["termination"], truncation=data["truncation"], done=data["done"],
+        hidden0=carry.hidden,
+    )
+    stats = {k: jp.sum(v, axis=0) if k in ("episodes", "captures", "episode_return", "episode_length")
+             else jp.mean(v, axis=0) for k, v in stats.items()}
+    return last, batch, stats
+
+
+def loss(params, normalizer, batch: Batch, key: jax.Array, nets: Networks, cfg: TrainConfig):
+    """PPO loss of a minibatch of whole sequences, replayed from their stored hidden states.
+
+    Brax's structure (`ppo.losses.compute_ppo_loss`): GAE with the current critic, clipped
+    surrogate, 0.5 * vf_coef * squared value error, entropy bonus.
+    """
+    t = batch.raw_action.shape[0]
+    obs = _normalize(normalizer, batch.obs, cfg)
+    logits, values, h_last = nets.unroll(params, batch.hidden0, obs[:t], batch.done)
+    _, _, bootstrap = nets.apply(params, h_last, obs[t])
+    vs, advantages = compute_gae(
+        batch.truncation, batch.termination, batch.reward * cfg.reward_scaling, values, bootstrap,
+        cfg.gae_lambda, cfg.discount,
+    )
+    if cfg.normalize_advantage:
+        advantages = (advantages - advantages.mean()) / (advantages.std() + 1e-8)
+    log_prob = nets.dist.log_prob(logits, batch.raw_action)
+    rho = jp.exp(log_prob - batch.log_prob)
+    surrogate = jp.minimum(rho * advantages, jp.clip(rho, 1 - cfg.clip_epsilon, 1 + cfg.clip_epsilon) * advantages)
+    policy_loss = -jp.mean(surrogate)
+    value_loss = 0.5 * cfg.vf_coef * jp.mean((vs - values) ** 2)
+    entropy = jp.mean(nets.dist.entropy(logits, key))
+    total = policy_loss + value_loss - cfg.entropy_cost * entropy
+    return total, {
+        "loss/total": total, "loss/policy": policy_loss, "loss/value": value_loss, "loss/entropy": entropy,
+        "approx_kl": jp.mean(batch.log_prob - log_prob),
+        "clip_fraction": jp.mean((jp.abs(rho - 1.0) > cfg.clip_epsilon).astype(jp.float32)),
+    }
+
+
+def make_optimizer(cfg: TrainConfig) -> optax.GradientTransformation:
+    return optax.chain(optax.clip_by_global_norm(cfg.max_grad_norm), optax.adam(cfg.learning_rate))
+
+
+def sgd_epochs(params, opt_state, normalizer, batch: Batch, key, nets: Networks, cfg: TrainConfig, optimizer):
+    """`num_epochs` passes over the unroll in `num_minibatches` minibatches of whole sequences."""
+    s = batch.hidden0.shape[0]
+    mb = s // cfg.num_minibatches
+    grad_fn = jax.value_and_grad(loss, has_aux=True)
+
+    def minibatch_step(carry, x):
+        params, opt_state = carry
+        idx, k = x
+        sub = Batch(
+            obs=batch.obs[:, idx], raw_action=batch.raw_action[:, idx], log_prob=batch.log_prob[:, idx],
+            reward=batch.reward[:, idx], termination=batch.termination[:, idx],
+            truncation=batch.truncation[:, idx], done=batch.done[:, idx], hidden0=batch.hidden0[idx],
+        )
+        (_, metrics), grads = grad_fn(params, normalizer, sub, k, nets, cfg)
+        updates, opt_state = optimizer.update(grads, opt_state, params)
+        params = optax.apply_updates(params, updates)
+        metrics["grad_norm"] = optax.tree.norm(grads)
+        return (params, opt_state), metrics
+
+    def epoch(carry, k):
+        k_perm, k_loss = jax.random.split(k)
+        order = jax.random.permutation(k_perm, s)[: mb * cfg.num_minibatches].reshape(cfg.num_minibatches, mb)
+        return jax.lax.scan(minibatch_step, carry, (order, jax.random.split(k_loss, cfg.num_minibatches)))
+
+    (params, opt_state), metrics = jax.lax.scan(epoch, (params, opt_state), jax.random.split(key, cfg.num_epochs))
+    return params, opt_state, jax.tree.map(jp.mean, metrics)
+
+
+def update(env, nets: Networks, cfg: TrainConfig, optimizer, ts: TrainState, carry: Carry):
+    """One PPO update: rollout at the state's curriculum stage, normalizer update, SGD epochs."""
+    key, k_roll, k_sgd = jax.random.split(ts.key, 3)
+    es = jax.vmap(env.with_stage, (0, None))(carry.env_state, ts.stage)
+    carry = carry.replace(env_state=es)
+    carry, batch, stats = rollout(env, nets, cfg, ts.params, ts.normalizer, carry, k_roll)
+    normalizer = ts.normalizer
+    if cfg.normalize_observations:
+        normalizer = running_statistics.update(normalizer, batch.obs[:-1])
+    params, opt_state, metrics = sgd_epochs(ts.params, ts.opt_state, normalizer, batch, k_sgd, nets, cfg, optimizer)
+    rate = stats["captures"] / jp.maximum(stats["episodes"], 1)
+    a = cfg.success_smoothing
+    success = jp.where(stats["episodes"] > 0, a * ts.success + (1 - a) * rate, ts.success)
+    steps = cfg.steps_per_update
+    ts = ts.replace(
+        params=params, opt_state=opt_state, normalizer=normalizer, key=key, update=ts.update + 1,
+        env_steps=ts.env_steps + steps, stage_env_steps=ts.stage_env_steps + steps, success=success,
+    )
+    return ts, carry, {**stats, **metrics}
+
+
+# -- devices, initial state, the jitted step ----------------------------------------------------
+
+
+def make_mesh(n_devices: int | None = None) -> Mesh:
+    """A 1-D mesh ("data") over the first `n_devices` local devices (all of them by default)."""
+    devices = jax.local_devices()
+    n = len(devices) if n_devices is None else n_devices
+    if not 1 <= n <= len(devices):
+        raise ValueError(f"n_devices={n_devices} but this host has {len(devices)} device(s)")
+    return Mesh(np.asarray(devices[:n]), ("data",))
+
+
+class Trainer:
+    """The jitted pieces of one configuration, on one device mesh.
+
+    `init(key)` -> TrainState; `reset(key, stage)` -> Carry (fresh episodes, zero hidden states);
+    `step(ts, carry)` -> (ts, carry, metrics): one `update`, the env batch split over the mesh.
+    """
+
+    def __init__(self, cfg: TrainConfig, env=None, mesh: Mesh | None = None):
+        self.cfg = cfg
+        self.env = make_env(cfg) if env is None else env
+        self.nets = make_networks(self.env.observation_size, self.env.action_size, cfg.hidden, cfg.shared_trunk)
+        self.optimizer = make_optimizer(cfg)
+        self.mesh = make_mesh(cfg.n_devices) if mesh is None else mesh
+        d = self.mesh.devices.size
+        n = self.env.n_pursuers
+        if cfg.num_envs % d:
+            raise ValueError(f"num_envs={cfg.num_envs} must be a multiple of the {d} devices in use")
+        if (cfg.num_envs * n) % cfg.num_minibatches:
+            raise ValueError(
+                f"num_envs * n_agents = {cfg.num_envs * n} sequences do not split into "
+                f"num_minibatches={cfg.num_minibatches}"
+            )
+        self.batch_sharding = NamedSharding(self.mesh, P("data"))
+        self.replicated = NamedSharding(self.mesh, P())
+        self.init = jax.jit(self._init, out_shardings=self.replicated)
+        self.reset = jax.jit(self._reset, out_shardings=self.batch_sharding)
+        self.step = jax.jit(
+            functools.partial(update, self.env, self.nets, cfg, self.optimizer),
+            in_shardings=(self.replicated, self.batch_sharding),
+            out_shardings=(self.replicated, self.batch_sharding, self.replicated),
+            donate_argnums=(1,),
+        )
+
+    def _init(self, key: jax.Array) -> TrainState:
+        k_params, key = jax.random.split(key)
+        params = self.nets.init(k_params)
+        normalizer = running_statistics.init_state(specs.Array((self.env.observation_size,), jp.dtype("float32")))
+        zero = jp.int32(0)
+        return TrainState(
+            params=params, opt_state=self.optimizer.init(params), normalizer=normalizer, key=key,
+            stage=jp.int32(self.cfg.first_stage), update=zero, env_steps=zero, stage_env_steps=zero,
+            success=jp.float32(0.0),
+        )
+
+    def _reset(self, key: jax.Array, stage: jax.Array) -> Carry:
+        b, n = self.cfg.num_envs, self.env.n_pursuers
+        es = jax.vmap(lambda k: self.env.reset(k, stage))(jax.random.split(key, b))
+        return Carry(env_state=es, hidden=self.nets.initial_hidden(b * n),
+                     episode_return=jp.zeros((b,)), episode_length=jp.zeros((b,)))
+
+    def segment_key(self, segment: int) -> jax.Array:
+        """The key of the episodes that start at checkpoint segment `segment`."""
+        return jax.random.fold_in(jax.random.PRNGKey(self.cfg.seed + 1), segment)
+
+
+def next_stage(cfg: TrainConfig, stage: int, stage_env_steps: int, success: float) -> tuple[int, bool]:
+    """The curriculum rule: (stage to run next, training finished)."""
+    budget = cfg.stage_steps[stage]
+    last = stage == curriculum.N_STAGES - 1
+    by_success = (
+        cfg.advance_success is not None and not last and success >= cfg.advance_success
+        and stage_env_steps >= cfg.min_stage_fraction * budget
+    )
+    if stage_env_steps >= budget or by_success:
+        return (stage, True) if last else (stage + 1, False)
+    return stage, False
+
+
+def scalars(metrics: dict) -> dict[str, float]:
+    """Host-side per-update metrics: counts turned into rates and means."""
+    m = {k: float(v) for k, v in jax.device_get(metrics).items()}
+    episodes, captures = m.pop("episodes"), m.pop("captures")
+    ret, length = m.pop("episode_return"), m.pop("episode_length")
+    per_episode = (lambda x: x / episodes) if episodes else (lambda x: math.nan)  # noqa: E731
+    out = {"episodes": episodes, "capture_rate": per_episode(captures),
+           "episode_return": per_episode(ret), "episode_length": per_episode(length)}
+    out.update(m)
+    return out
+
+
+# -- the host loop ------------------------------------------------------------------------------
+
+
+class _Log:
+    """metrics.csv (one row per update; rows past a resumed checkpoint dropped) and TensorBoard."""
+
+    def __init__(self, run_dir, keep_until: int | None):
+        import csv
+
+        self.path = run_dir / "metrics.csv"
+        self.rows: list[dict] = []
+        if keep_until is not None and self.path.exists():
+            with self.path.open() as f:
+                self.rows = [{k: _num(v) for k, v in r.items()} for r in csv.DictReader(f) if int(float(r["update"])) <= keep_until]
+        elif keep_until is None and self.path.exists():
+            self.path.unlink()
+        self.fields: list[str] | None = list(self.rows[0]) if self.rows else None
+        try:
+            from tensorboardX import SummaryWriter
+
+            self.tb = SummaryWriter(str(run_dir / "tb"))
+        except ImportError:  # pragma: no cover - tensorboardX is a dependency
+            self.tb = None
+        self._write()
+
+    def _write(self):
+        import csv
+
+        if not self.rows:
+            return
+        with self.path.open("w", newline="") as f:
+            w = csv.DictWriter(f, fieldnames=self.fields)
+            w.writeheader()
+            w.writerows(self.rows)
+
+    def add(self, row: dict):
+        if self.fields is None:
+            self.fields = list(row)
+        self.rows.append({k: row.get(k, math.nan) for k in self.fields})
+        if self.tb is not None:
+            for k, v in row.items():
+                if k not in ("update", "env_steps") and isinstance(v, float) and math.isfinite(v):
+                    self.tb.add_scalar(k, v, int(row["env_steps"]))
+
+    def flush(self):
+        self._write()
+        if self.tb is not None:
+            self.tb.flush()
+
+    def close(self):
+        self.flush()
+        if self.tb is not None:
+            self.tb.close()
+
+
+def _num(v: str):
+    for kind in (int, float):
+        try:
+            return kind(v)
+        except ValueError:
+            pass
+    return v
+
+
+def stage_summary(rows: list[dict]) -> list[dict]:
+    """Per curriculum stage: updates, env steps, mean capture rate and return over its updates."""
+    out = []
+    for s in sorted({int(r["stage"]) for r in rows}):
+        rs = [r for r in rows if int(r["stage"]) == s]
+        rates = [r["capture_rate"] for r in rs if math.isfinite(r["capture_rate"])]
+        rets = [r["episode_return"] for r in rs if math.isfinite(r["episode_return"])]
+        out.append({
+            "stage": s + 1, "updates": len(rs), "env_steps": int(sum(r["steps"] for r in rs)),
+            "capture_rate_mean": float(np.mean(rates)) if rates else None,
+            "capture_rate_last": rates[-1] if rates else None,
+            "episode_return_mean": float(np.mean(rets)) if rets else None,
+            "success_last": rs[-1]["success"],
+        })
+    return out
+
+
+def train(
+    cfg: TrainConfig,
+    run_dir: str,
+    resume: bool = False,
+    time_limit: float | None = None,
+    max_updates: int | None = None,
+    env=None,
+    mesh: Mesh | None = None,
+    progress: Callable[[str], None] = print,
+) -> dict:
+    """Trains through the curriculum, checkpointing every `checkpoint_every` updates.
+
+    Args:
+      cfg: the run's configuration.
+      run_dir: folder for metrics.csv, tb/, resume/, policy.msgpack/.json and summary.json.
+      resume: continue from `run_dir/resume/` (same config); the result equals an uninterrupted run.
+      time_limit: seconds; the run stops at the last checkpoint boundary it can reach in time
+        (resume it with `resume=True`).
+      max_updates: stop at the first checkpoint boundary at or after this many updates.
+      env, mesh: override `make_env(cfg)` and the all-device mesh.
+
+    Returns:
+      the summary written to run_dir/summary.json.
+    """
+    import json
+    import time
+    from pathlib import Path
+
+    from pgf_mjx import checkpoint
+
+    t_start = time.perf_counter()
+    run_dir = Path(run_dir)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    trainer = Trainer(cfg, env, mesh)
+    ts = trainer.init(jax.random.PRNGKey(cfg.seed))
+    if resume:
+        ts, meta = checkpoint.load_resume(run_dir, ts, cfg)
+        ts = jax.device_put(ts, trainer.replicated)
+        progress(f"resumed {run_dir} at update {meta['update']} (stage {meta['stage'] + 1}, {meta['env_steps']:,} env steps)")
+    log = _Log(run_dir, int(ts.update) if resume else None)
+    n_params = sum(int(x.size) for x in jax.tree.leaves(ts.params))
+    progress(
+        f"{cfg.env} env, {cfg.num_envs} envs x {trainer.env.n_pursuers} agents on {trainer.mesh.devices.size} "
+        f"{jax.devices()[0].platform} device(s), {n_params:,} parameters, {cfg.total_env_steps:,} env steps budget"
+    )
+    sgd_per_update = cfg.num_epochs * cfg.num_minibatches
+    carry = None
+    stage, finished = int(ts.stage), False
+    window_t, window_steps, window_updates = None, 0, 0
+    steady_t, steady_steps = 0.0, 0
+    first_update_s = None
+    stopped_for_time = False
+    seg_t0 = time.perf_counter()
+    seg_times: list[float] = []
+    while not finished:
+        u = int(ts.update)
+        if u % cfg.checkpoint_every == 0 or carry is None:
+            carry = trainer.reset(trainer.segment_key(u // cfg.checkpoint_every), ts.stage)
+        t0 = time.perf_counter()
+        ts, carry, metrics = trainer.step(ts, carry)
+        row = scalars(metrics)
+        dt = time.perf_counter() - t0
+        if first_update_s is None:
+            first_update_s = dt
+        else:
+            steady_t += dt
+            steady_steps += cfg.steps_per_update
+        u += 1
+        window_steps += cfg.steps_per_update
+        window_updates += 1
+        if window_t is None:
+            window_t, window_steps, window_updates = time.perf_counter(), 0, 0
+        stage_steps, success = int(ts.stage_env_steps), float(ts.success)
+        row = {"update": u, "env_steps": int(ts.env_steps), "stage": stage, "steps": cfg.steps_per_update,
+               "success": success, **row, "wall_s": time.perf_counter() - t_start}
+        log.add(row)
+        new_stage, finished = next_stage(cfg, stage, stage_steps, success)
+        if new_stage != stage:
+            progress(f"stage {stage + 1} -> {new_stage + 1} after {stage_steps:,} env steps (smoothed capture rate {success:.2f})")
+            ts = ts.replace(stage=jp.int32(new_stage), stage_env_steps=jp.int32(0), success=jp.float32(0.0))
+            ts = jax.device_put(ts, trainer.replicated)
+            stage = new_stage
+        if u % cfg.log_every == 0 or finished:
+            elapsed = time.perf_counter() - window_t
+            rate = window_steps / elapsed if elapsed > 0 and window_updates else math.nan
+            sgd = window_updates * sgd_per_update / elapsed if elapsed > 0 and window_updates else math.nan
+            progress(
+                f"update {u:5d} | stage {row['stage'] + 1} | {int(ts.env_steps):>11,} env steps | "
+                f"{rate:9,.0f} env-steps/s | {sgd:6.1f} sgd/s | return {row['episode_return']:9.1f} | "
+                f"capture {row['capture_rate']:.2f} | success {success:.2f} | loss {row['loss/total']:.3f}"
+            )
+            window_t, window_steps, window_updates = time.perf_counter(), 0, 0
+        if u % cfg.checkpoint_every == 0 or finished:
+            checkpoint.save_resume(run_dir, ts, cfg)
+            checkpoint.save_policy(run_dir, ts.params, ts.normalizer, cfg, trainer.env.observation_size, trainer.env.action_scale)
+            log.flush()
+            seg_times.append(time.perf_counter() - seg_t0)
+            seg_t0 = time.perf_counter()
+            elapsed = time.perf_counter() - t_start
+            next_seg = max(seg_times[-3:]) if len(seg_times) > 1 else seg_times[-1]
+            if not finished and time_limit is not None and elapsed + 1.1 * next_seg > time_limit:
+                stopped_for_time = True
+                progress(f"stopping for the time limit at update {u} ({elapsed:.0f} s); continue with --resume")
+                break
+            if not finished and max_updates is not None and u >= max_updates:
+                break
+    log.close()
+    summary = {
+        "finished": finished, "stopped_for_time": stopped_for_time, "updates": int(ts.update),
+        "env_steps": int(ts.env_steps), "stage": int(ts.stage) + 1,
+        "wall_s": time.perf_counter() - t_start, "first_update_s": first_update_s,
+        "env_steps_per_s": steady_steps / steady_t if steady_t > 0 else None,
+        "sgd_steps_per_s": (steady_steps / cfg.steps_per_update) * sgd_per_update / steady_t if steady_t > 0 else None,
+        "devices": trainer.mesh.devices.size, "platform": jax.devices()[0].platform,
+        "device_kind": jax.devices()[0].device_kind, "parameters": n_params,
+        "stages": stage_summary(log.rows), "config": checkpoint._config_dict(cfg),
+    }
+    (run_dir / "summary.json").write_text(json.dumps(summary, indent=1))
+    return summary

@@ -1,0 +1,290 @@
+"""The recurrent MAPPO trainer: GAE, hidden-state resets, agent folding, curriculum, checkpoints,
+resume and the multi-device path (on the tiny `FastEnv`; one update on the real PGF env)."""
+
+import json
+import os
+import subprocess
+import sys
+import textwrap
+
+import jax
+import jax.numpy as jp
+import numpy as np
+import pytest
+
+from pgf_mjx import checkpoint, mappo, networks
+from pgf_mjx.fast_env import FastEnv
+
+
+def _gae_reference(trunc, term, rewards, values, bootstrap, lam, gamma):
+    """CleanRL-style backward loop over one sequence: the lambda-return advantage A_t, cut at
+    terminations (no bootstrap) and at truncations (the next observation is another episode's,
+    so the step carries no advantage and its target is its own value)."""
+    t_len = len(rewards)
+    adv = np.zeros(t_len)
+    next_adv, next_value = 0.0, bootstrap
+    for t in reversed(range(t_len)):
+        if trunc[t]:
+            adv[t], next_adv = 0.0, 0.0
+        else:
+            nonterminal = 1.0 - term[t]
+            delta = rewards[t] + gamma * nonterminal * next_value - values[t]
+            adv[t] = delta + gamma * lam * nonterminal * next_adv
+            next_adv = adv[t]
+        next_value = values[t]
+    return adv
+
+
+def test_gae_matches_python_loop_with_dones_and_truncation():
+    rng = np.random.default_rng(0)
+    t_len, s = 12, 5
+    rewards = rng.normal(size=(t_len, s))
+    values = rng.normal(size=(t_len, s))
+    bootstrap = rng.normal(size=s)
+    term = np.zeros((t_len, s))
+    trunc = np.zeros((t_len, s))
+    term[3, 0] = term[7, 1] = term[0, 2] = 1
+    trunc[5, 0] = trunc[11, 3] = trunc[6, 2] = 1
+    lam, gamma = 0.95, 0.99
+    vs, adv = mappo.compute_gae(*(jp.asarray(x, jp.float32) for x in (trunc, term, rewards, values, bootstrap)), lam, gamma)
+    vs, adv = np.asarray(vs), np.asarray(adv)
+    for j in range(s):
+        ref = _gae_reference(trunc[:, j], term[:, j], rewards[:, j], values[:, j], bootstrap[j], lam, gamma)
+        # the value target is V + the lambda-return advantage
+        np.testing.assert_allclose(vs[:, j] - values[:, j], ref, atol=1e-5)
+        # the policy-gradient advantage (Brax's): r + gamma (1 - term) vs_{t+1} - V, zero when truncated
+        vs_next = np.append(vs[1:, j], bootstrap[j])
+        pg = (rewards[:, j] + gamma * (1 - term[:, j]) * vs_next - values[:, j]) * (1 - trunc[:, j])
+        np.testing.assert_allclose(adv[:, j], pg, atol=1e-5)
+    assert np.all(adv[trunc == 1] == 0)
+
+
+def test_parameter_count_shared_and_separate_trunks(capsys):
+    shared = networks.count_params(networks.make_networks(53).init(jax.random.PRNGKey(0)))
+    separate = networks.count_params(networks.make_networks(53, shared_trunk=False).init(jax.random.PRNGKey(0)))
+    print(f"parameters: shared trunk {shared:,}, separate trunks {separate:,}")
+    assert abs(shared - 1.87e6) / 1.87e6 < 0.005
+    assert abs(separate - 3.7e6) / 3.7e6 < 0.02
+    assert "1,869,829" in capsys.readouterr().out
+
+
+def test_hidden_state_reset_inside_a_sequence():
+    nets = networks.make_networks(6, hidden=16)
+    params = nets.init(jax.random.PRNGKey(1))
+    t_len, b, k = 9, 4, 3
+    obs = jax.random.normal(jax.random.PRNGKey(2), (t_len, b, 6))
+    h0 = jax.random.normal(jax.random.PRNGKey(3), (b, 16))
+    done = jp.zeros((t_len, b), bool).at[k, 1].set(True).at[k, 3].set(True)
+    logits, values, h_end = nets.unroll(params, h0, obs, done)
+    fresh_logits, fresh_values, fresh_end = nets.unroll(params, jp.zeros((b, 16)), obs[k + 1 :], done[k + 1 :])
+    for j in (1, 3):  # after the done: exactly a fresh sequence
+        np.testing.assert_allclose(logits[k + 1 :, j], fresh_logits[:, j], atol=1e-6)
+        np.testing.assert_allclose(values[k + 1 :, j], fresh_values[:, j], atol=1e-6)
+        np.testing.assert_allclose(h_end[j], fresh_end[j], atol=1e-6)
+    for j in (0, 2):  # no done: the stored hidden state still matters
+        assert not np.allclose(logits[k + 1 :, j], fresh_logits[:, j], atol=1e-4)
+    # before the done the sequence is its own
+    no_done, _, _ = nets.unroll(params, h0, obs, jp.zeros_like(done))
+    np.testing.assert_allclose(logits[: k + 1], no_done[: k + 1], atol=1e-6)
+
+
+def test_batchify_ordering_of_obs_dones_rewards_and_hidden():
+    b, n = 5, 3  # b != n: a swapped order cannot broadcast silently
+    idx = np.stack(np.meshgrid(np.arange(b), np.arange(n), indexing="ij"), axis=-1)  # [env, agent]
+    obs = jp.asarray(idx, jp.float32)
+    flat = mappo.batchify(obs)
+    assert flat.shape == (b * n, 2)
+    np.testing.assert_array_equal(np.asarray(flat), [[i // n, i % n] for i in range(b * n)])
+    np.testing.assert_array_equal(mappo.unbatchify(flat, n), obs)
+    done = jp.asarray([False, True, False, False, True])
+    np.testing.assert_array_equal(mappo.per_agent(done, n), [bool(done[i // n]) for i in range(b * n)])
+    with pytest.raises(ValueError, match="multiple of n_agents"):
+        mappo.unbatchify(jp.zeros((7, 2)), 3)
+
+    # the rollout: rewards, dones and hidden resets in the same order as the observations
+    env = FastEnv(max_steps=5)
+    cfg = mappo.make_train_config("smoke", num_envs=b, unroll_length=7, num_minibatches=3)
+    trainer = mappo.Trainer(cfg, env)
+    ts = trainer.init(jax.random.PRNGKey(0))
+    carry = trainer.reset(jax.random.PRNGKey(1), ts.stage)
+    carry = carry.replace(hidden=jp.ones_like(carry.hidden))
+    last, batch, _ = mappo.rollout(env, trainer.nets, cfg, ts.params, ts.normalizer, carry, jax.random.PRNGKey(2))
+    ids = np.asarray(batch.obs[..., 4:]).argmax(-1)  # FastEnv's id one-hot
+    np.testing.assert_array_equal(ids, np.broadcast_to(np.arange(b * n) % n, ids.shape))
+    done = np.asarray(batch.done)
+    assert done.any() and not done.all()
+    np.testing.assert_array_equal(done, np.repeat(done[:, ::n], n, axis=1))  # one done per env, all its agents
+    np.testing.assert_array_equal(np.asarray(batch.termination) + np.asarray(batch.truncation), done)
+    # reward rows follow the env's (env, agent) reward: replay the unroll's env steps from its actions
+    es = carry.env_state
+    scale = jp.asarray(env.action_scale)
+    for t in range(cfg.unroll_length):
+        act = mappo.unbatchify(trainer.nets.dist.postprocess(batch.raw_action[t]), n) * scale
+        es = jax.vmap(env.step)(es, act)
+        np.testing.assert_allclose(batch.reward[t], mappo.batchify(es.reward), atol=1e-6)
+        np.testing.assert_array_equal(batch.done[t], mappo.per_agent(es.done, n))
+    # hidden rows zeroed exactly where the last step ended an episode
+    zero = np.all(np.asarray(last.hidden) == 0, axis=-1)
+    np.testing.assert_array_equal(zero, done[-1])
+
+
+def test_curriculum_rule():
+    cfg = mappo.make_train_config("smoke", stage_steps=(100, 100, 100, 100, 100), advance_success=0.9,
+                                  min_stage_fraction=0.5)
+    assert mappo.next_stage(cfg, 0, 99, 0.0) == (0, False)
+    assert mappo.next_stage(cfg, 0, 100, 0.0) == (1, False)  # budget spent
+    assert mappo.next_stage(cfg, 1, 40, 0.95) == (1, False)  # successful but too early
+    assert mappo.next_stage(cfg, 1, 50, 0.95) == (2, False)  # success threshold
+    assert mappo.next_stage(cfg, 4, 60, 1.0) == (4, False)  # the last stage runs its whole budget
+    assert mappo.next_stage(cfg, 4, 100, 0.0) == (4, True)
+    budget_only = mappo.make_train_config("smoke", advance_success=None)
+    assert mappo.next_stage(budget_only, 2, 255, 1.0) == (2, False)
+
+
+def test_config_errors():
+    with pytest.raises(ValueError, match="unknown TrainConfig key 'num_env'"):
+        mappo.make_train_config("default", num_env=8)
+    with pytest.raises(ValueError, match="unknown preset"):
+        mappo.make_train_config("papr")
+    with pytest.raises(ValueError, match="5 budgets"):
+        mappo.make_train_config("default", stage_steps="10,10")
+    assert mappo.make_train_config("default", {"num_envs": "64", "advance_success": "None"}).num_envs == 64
+    with pytest.raises(ValueError, match="num_minibatches"):
+        mappo.Trainer(mappo.make_train_config("smoke", num_envs=5, num_minibatches=4), FastEnv())
+
+
+@pytest.fixture(scope="module")
+def smoke_runs(tmp_path_factory):
+    """The smoke preset run through, and the same run stopped at a checkpoint and resumed."""
+    cfg = mappo.make_train_config("smoke", stage_steps=(1024, 1024, 1024, 1024, 1024), advance_success=None)
+    full = tmp_path_factory.mktemp("full")
+    part = tmp_path_factory.mktemp("part")
+    quiet = lambda s: None  # noqa: E731
+    s_full = mappo.train(cfg, full, env=FastEnv(), progress=quiet)
+    s_part = mappo.train(cfg, part, env=FastEnv(), max_updates=40, progress=quiet)
+    s_resumed = mappo.train(cfg, part, resume=True, env=FastEnv(), progress=quiet)
+    return cfg, full, part, (s_full, s_part, s_resumed)
+
+
+def _rows(run_dir):
+    import csv
+
+    with open(run_dir / "metrics.csv") as f:
+        return list(csv.DictReader(f))
+
+
+def test_training_runs_the_curriculum_and_learns(smoke_runs):
+    cfg, full, _, (summary, _, _) = smoke_runs
+    assert summary["finished"] and summary["stage"] == 5
+    assert summary["env_steps"] == cfg.total_env_steps
+    rows = _rows(full)
+    stages = [int(r["stage"]) for r in rows]
+    assert stages == sorted(stages) and set(stages) == {0, 1, 2, 3, 4}
+    # FastEnv rewards closing in on the target (at most ~1.1 per step; a random policy gets ~0)
+    approach = np.array([float(r["reward/approach"]) for r in rows])
+    assert approach[:8].mean() < 0.2 and approach[-8:].mean() > 0.4, (approach[:8].mean(), approach[-8:].mean())
+    for name in ("metrics.csv", "summary.json", "policy.msgpack", "policy.json", "resume/meta.json"):
+        assert (full / name).exists(), name
+    assert list((full / "tb").iterdir())  # TensorBoard event file
+    assert json.loads((full / "summary.json").read_text())["stages"][0]["stage"] == 1
+
+
+def test_resume_reproduces_the_uninterrupted_run(smoke_runs):
+    cfg, full, part, (s_full, s_part, s_resumed) = smoke_runs
+    assert not s_part["finished"] and s_part["updates"] == 40
+    assert s_resumed["finished"] and s_resumed["updates"] == s_full["updates"]
+    template = mappo.Trainer(cfg, FastEnv()).init(jax.random.PRNGKey(cfg.seed))
+    a, _ = checkpoint.load_resume(full, template, cfg)
+    b, _ = checkpoint.load_resume(part, template, cfg)
+    for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b)):
+        np.testing.assert_array_equal(np.asarray(x), np.asarray(y))
+    keys = ("update", "stage", "loss/total", "episode_return", "capture_rate")
+    assert [[r[k] for k in keys] for r in _rows(full)] == [[r[k] for k in keys] for r in _rows(part)]
+
+
+def test_checkpoint_errors(smoke_runs, tmp_path):
+    cfg, full, _, _ = smoke_runs
+    template = mappo.Trainer(cfg, FastEnv()).init(jax.random.PRNGKey(0))
+    with pytest.raises(FileNotFoundError, match="start without --resume"):
+        checkpoint.load_resume(tmp_path, template, cfg)
+    with pytest.raises(ValueError, match="different config"):
+        checkpoint.load_resume(full, template, mappo.make_train_config("smoke", learning_rate=1e-2))
+    with pytest.raises(FileNotFoundError, match="policy.msgpack"):
+        checkpoint.load_policy(tmp_path)
+    broken = tmp_path / "broken"
+    import shutil
+
+    shutil.copytree(full / "resume", broken / "resume")
+    part = broken / "resume" / "state.msgpack.00"
+    part.write_bytes(part.read_bytes()[:-1] + b"\0")
+    with pytest.raises(ValueError, match="corrupt"):
+        checkpoint.load_resume(broken, template, cfg)
+
+
+def test_policy_loader_is_deterministic_and_matches_training_params(smoke_runs):
+    cfg, full, _, _ = smoke_runs
+    policy = checkpoint.load_policy(full)
+    env = FastEnv()
+    state = env.reset(jax.random.PRNGKey(5))
+    h = policy.init(env.n_pursuers)
+    step = jax.jit(policy.step)
+    h1, a1 = step(h, state.obs)
+    h2, a2 = step(h, state.obs)
+    np.testing.assert_array_equal(a1, a2)
+    assert a1.shape == (env.n_pursuers, 2) and np.all(np.abs(a1) <= 1.0)
+    # the same mean action as the trained parameters give
+    template = mappo.Trainer(cfg, FastEnv()).init(jax.random.PRNGKey(0))
+    ts, _ = checkpoint.load_resume(full, template, cfg)
+    nets = networks.make_networks(env.observation_size, hidden=cfg.hidden)
+    from brax.training.acme import running_statistics
+
+    _, logits, _ = nets.apply(ts.params, h, running_statistics.normalize(state.obs, ts.normalizer))
+    np.testing.assert_allclose(a1, np.tanh(np.asarray(logits[:, :2])), atol=1e-6)
+    with pytest.raises(ValueError, match="observations of size"):
+        policy.step(h, jp.zeros((3, 5)))
+
+
+def test_stage_reaches_the_env():
+    env = FastEnv()
+    cfg = mappo.make_train_config("smoke")
+    trainer = mappo.Trainer(cfg, env)
+    ts = trainer.init(jax.random.PRNGKey(0)).replace(stage=jp.int32(3))
+    carry = trainer.reset(jax.random.PRNGKey(1), jp.int32(0))
+    ts, carry, _ = trainer.step(ts, carry)
+    assert np.all(np.asarray(carry.env_state.stage) == 3)
+
+
+_TWO_DEVICES = textwrap.dedent(
+    """
+    import os
+    os.environ["XLA_FLAGS"] = "--xla_force_host_platform_device_count=2 --xla_cpu_enable_concurrency_optimized_scheduler=false"
+    import json, jax, numpy as np
+    from pgf_mjx import mappo
+    from pgf_mjx.fast_env import FastEnv
+    assert len(jax.devices()) == 2, jax.devices()
+    cfg = mappo.make_train_config("smoke", num_envs=4, num_minibatches=2)
+    out = {}
+    for n in (1, 2):
+        tr = mappo.Trainer(cfg, FastEnv(), mappo.make_mesh(n))
+        ts = tr.init(jax.random.PRNGKey(0))
+        carry = tr.reset(tr.segment_key(0), ts.stage)
+        losses = []
+        for _ in range(3):
+            ts, carry, m = tr.step(ts, carry)
+            losses.append(float(m["loss/total"]))
+        out[n] = {"losses": losses, "shards": len(carry.hidden.sharding.device_set),
+                  "param": float(np.asarray(jax.tree.leaves(ts.params)[0]).sum())}
+    print(json.dumps(out))
+    """
+)
+
+
+def test_two_cpu_devices_match_one():
+    env = dict(os.environ)
+    env.pop("XLA_FLAGS", None)
+    res = subprocess.run([sys.executable, "-c", _TWO_DEVICES], capture_output=True, text=True, env=env, timeout=300)
+    assert res.returncode == 0, res.stderr[-3000:]
+    out = json.loads(res.stdout.strip().splitlines()[-1])
+    assert out["1"]["shards"] == 1 and out["2"]["shards"] == 2
+    np.testing.assert_allclose(out["2"]["losses"], out["1"]["losses"], rtol=1e-4, atol=1e-6)
+    np.testing.assert_allclose(out["2"]["param"], out["1"]["param"], rtol=1e-4)

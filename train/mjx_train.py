@@ -1,0 +1,63 @@
+"""Train the shared recurrent MAPPO policy (PGF-MAPPO) through the 5-stage curriculum.
+
+    python train/mjx_train.py                       # embedded default: a few minutes on a CPU
+    python train/mjx_train.py --preset paper        # the full run, on the GPU machine
+    python train/mjx_train.py --preset paper --resume --time-limit 520   # continue a chunk
+    python train/mjx_train.py num_envs=64 learning_rate=1e-4 stage_steps=2e4,2e4,2e4,2e4,4e4
+
+KEY=VALUE overrides set `pgf_mjx.mappo.TrainConfig` fields (unknown keys are an error). The run
+folder (--run-dir, default runs/<preset>) receives metrics.csv, tb/ (TensorBoard), resume/ (the
+full training state), policy.msgpack + policy.json (the inference checkpoint,
+`pgf_mjx.checkpoint.load_policy`) and summary.json.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+
+
+def main(argv=None) -> dict:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("overrides", nargs="*", metavar="KEY=VALUE", help="TrainConfig field overrides")
+    p.add_argument("--preset", default="default", help="default (CPU, minutes), paper (GPU), smoke (tiny env)")
+    p.add_argument("--run-dir", default=None, help="output folder (default runs/<preset>)")
+    p.add_argument("--resume", action="store_true", help="continue the run in --run-dir from its last checkpoint")
+    p.add_argument("--time-limit", type=float, default=None,
+                   help="seconds: stop at the last checkpoint boundary reachable in time (then --resume)")
+    p.add_argument("--max-updates", type=int, default=None, help="stop at the first checkpoint at or after this many updates")
+    args = p.parse_args(argv)
+
+    # before JAX is imported: without it jit(vmap(mjx.step)) can hang on a 2-core CPU (MJX_NOTES.md)
+    os.environ["XLA_FLAGS"] = (os.environ.get("XLA_FLAGS", "") + " --xla_cpu_enable_concurrency_optimized_scheduler=false").strip()
+    sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    from pgf_mjx import mappo
+
+    overrides = {}
+    for item in args.overrides:
+        if "=" not in item:
+            p.error(f"overrides are KEY=VALUE, got {item!r}")
+        key, value = item.split("=", 1)
+        overrides[key] = value
+    try:
+        cfg = mappo.make_train_config(args.preset, overrides)
+    except ValueError as e:
+        p.error(str(e))
+    run_dir = args.run_dir or os.path.join("runs", args.preset)
+    summary = mappo.train(cfg, run_dir, resume=args.resume, time_limit=args.time_limit,
+                            max_updates=args.max_updates)
+    short = {k: summary[k] for k in ("finished", "updates", "env_steps", "stage", "wall_s", "env_steps_per_s", "sgd_steps_per_s")}
+    print(json.dumps(short))
+    print(f"{'stage':>5} {'updates':>7} {'env steps':>11} {'capture (mean)':>14} {'capture (last)':>14} {'return (mean)':>13}")
+    for s in summary["stages"]:
+        fmt = lambda v, f: format(v, f) if v is not None else "-"  # noqa: E731
+        print(f"{s['stage']:>5} {s['updates']:>7} {s['env_steps']:>11,} {fmt(s['capture_rate_mean'], '14.2f')} "
+              f"{fmt(s['capture_rate_last'], '14.2f')} {fmt(s['episode_return_mean'], '13.1f')}")
+    print(f"run folder: {run_dir}")
+    return summary
+
+
+if __name__ == "__main__":
+    main()
