@@ -86,6 +86,10 @@ def load_resume(run_dir: str | Path, template, cfg) -> tuple[Any, dict]:
         raise ValueError(f"checkpoint {folder} is corrupt (checksum mismatch); copy its parts again")
     saved, now = meta["config"], _config_dict(cfg)
     changed = {k: (saved.get(k), v) for k, v in now.items() if saved.get(k) != v and k not in RESUMABLE_CHANGES}
+    stage = meta["stage"]
+    if "stage_steps" in changed and saved["stage_steps"][:stage] == now["stage_steps"][:stage]:
+        # budgets of the stages still to run (the current one included) may change: extending a run
+        del changed["stage_steps"]
     if changed:
         raise ValueError(
             f"checkpoint {folder} was written with a different config: {changed} (saved, now); "
@@ -94,7 +98,8 @@ def load_resume(run_dir: str | Path, template, cfg) -> tuple[Any, dict]:
     return serialization.from_bytes(jax.device_get(template), data), meta
 
 
-# config keys a resumed run may change (bookkeeping, not the computation)
+# config keys a resumed run may change (bookkeeping, not the computation); besides these, the
+# budgets of the current and later curriculum stages (`stage_steps`) may change, to extend a run
 RESUMABLE_CHANGES = ("log_every", "n_devices")
 
 

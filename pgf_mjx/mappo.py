@@ -575,6 +575,7 @@ def train(
     env=None,
     mesh: Mesh | None = None,
     progress: Callable[[str], None] = print,
+    trainer: Trainer | None = None,
 ) -> dict:
     """Trains through the curriculum, checkpointing every `checkpoint_every` updates.
 
@@ -586,6 +587,7 @@ def train(
         (resume it with `resume=True`).
       max_updates: stop at the first checkpoint boundary at or after this many updates.
       env, mesh: override `make_env(cfg)` and the all-device mesh.
+      trainer: an existing `Trainer` of `cfg` (reuses its compiled step; `env`, `mesh` unused).
 
     Returns:
       the summary written to run_dir/summary.json.
@@ -599,7 +601,10 @@ def train(
     t_start = time.perf_counter()
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
-    trainer = Trainer(cfg, env, mesh)
+    if trainer is None:
+        trainer = Trainer(cfg, env, mesh)
+    elif trainer.cfg != cfg:
+        raise ValueError("trainer was built for another config")
     ts = trainer.init(jax.random.PRNGKey(cfg.seed))
     if resume:
         ts, meta = checkpoint.load_resume(run_dir, ts, cfg)

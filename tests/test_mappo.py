@@ -160,10 +160,11 @@ def smoke_runs(tmp_path_factory):
     full = tmp_path_factory.mktemp("full")
     part = tmp_path_factory.mktemp("part")
     quiet = lambda s: None  # noqa: E731
-    s_full = mappo.train(cfg, full, env=FastEnv(), progress=quiet)
-    s_part = mappo.train(cfg, part, env=FastEnv(), max_updates=40, progress=quiet)
-    s_resumed = mappo.train(cfg, part, resume=True, env=FastEnv(), progress=quiet)
-    return cfg, full, part, (s_full, s_part, s_resumed)
+    trainer = mappo.Trainer(cfg, FastEnv())
+    s_full = mappo.train(cfg, full, trainer=trainer, progress=quiet)
+    s_part = mappo.train(cfg, part, trainer=trainer, max_updates=40, progress=quiet)
+    s_resumed = mappo.train(cfg, part, resume=True, trainer=trainer, progress=quiet)
+    return cfg, full, part, (s_full, s_part, s_resumed), trainer
 
 
 def _rows(run_dir):
@@ -174,7 +175,7 @@ def _rows(run_dir):
 
 
 def test_training_runs_the_curriculum_and_learns(smoke_runs):
-    cfg, full, _, (summary, _, _) = smoke_runs
+    cfg, full, _, (summary, _, _), _ = smoke_runs
     assert summary["finished"] and summary["stage"] == 5
     assert summary["env_steps"] == cfg.total_env_steps
     rows = _rows(full)
@@ -190,10 +191,10 @@ def test_training_runs_the_curriculum_and_learns(smoke_runs):
 
 
 def test_resume_reproduces_the_uninterrupted_run(smoke_runs):
-    cfg, full, part, (s_full, s_part, s_resumed) = smoke_runs
+    cfg, full, part, (s_full, s_part, s_resumed), trainer = smoke_runs
     assert not s_part["finished"] and s_part["updates"] == 40
     assert s_resumed["finished"] and s_resumed["updates"] == s_full["updates"]
-    template = mappo.Trainer(cfg, FastEnv()).init(jax.random.PRNGKey(cfg.seed))
+    template = trainer.init(jax.random.PRNGKey(cfg.seed))
     a, _ = checkpoint.load_resume(full, template, cfg)
     b, _ = checkpoint.load_resume(part, template, cfg)
     for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b)):
@@ -203,8 +204,8 @@ def test_resume_reproduces_the_uninterrupted_run(smoke_runs):
 
 
 def test_checkpoint_errors(smoke_runs, tmp_path):
-    cfg, full, _, _ = smoke_runs
-    template = mappo.Trainer(cfg, FastEnv()).init(jax.random.PRNGKey(0))
+    cfg, full, _, _, trainer = smoke_runs
+    template = trainer.init(jax.random.PRNGKey(0))
     with pytest.raises(FileNotFoundError, match="start without --resume"):
         checkpoint.load_resume(tmp_path, template, cfg)
     with pytest.raises(ValueError, match="different config"):
@@ -222,7 +223,7 @@ def test_checkpoint_errors(smoke_runs, tmp_path):
 
 
 def test_policy_loader_is_deterministic_and_matches_training_params(smoke_runs):
-    cfg, full, _, _ = smoke_runs
+    cfg, full, _, _, trainer = smoke_runs
     policy = checkpoint.load_policy(full)
     env = FastEnv()
     state = env.reset(jax.random.PRNGKey(5))
@@ -233,8 +234,7 @@ def test_policy_loader_is_deterministic_and_matches_training_params(smoke_runs):
     np.testing.assert_array_equal(a1, a2)
     assert a1.shape == (env.n_pursuers, 2) and np.all(np.abs(a1) <= 1.0)
     # the same mean action as the trained parameters give
-    template = mappo.Trainer(cfg, FastEnv()).init(jax.random.PRNGKey(0))
-    ts, _ = checkpoint.load_resume(full, template, cfg)
+    ts, _ = checkpoint.load_resume(full, trainer.init(jax.random.PRNGKey(0)), cfg)
     nets = networks.make_networks(env.observation_size, hidden=cfg.hidden)
     from brax.training.acme import running_statistics
 
@@ -244,10 +244,8 @@ def test_policy_loader_is_deterministic_and_matches_training_params(smoke_runs):
         policy.step(h, jp.zeros((3, 5)))
 
 
-def test_stage_reaches_the_env():
-    env = FastEnv()
-    cfg = mappo.make_train_config("smoke")
-    trainer = mappo.Trainer(cfg, env)
+def test_stage_reaches_the_env(smoke_runs):
+    trainer = smoke_runs[-1]
     ts = trainer.init(jax.random.PRNGKey(0)).replace(stage=jp.int32(3))
     carry = trainer.reset(jax.random.PRNGKey(1), jp.int32(0))
     ts, carry, _ = trainer.step(ts, carry)
@@ -288,3 +286,25 @@ def test_two_cpu_devices_match_one():
     assert out["1"]["shards"] == 1 and out["2"]["shards"] == 2
     np.testing.assert_allclose(out["2"]["losses"], out["1"]["losses"], rtol=1e-4, atol=1e-6)
     np.testing.assert_allclose(out["2"]["param"], out["1"]["param"], rtol=1e-4)
+
+
+def test_one_update_on_the_pgf_env():
+    """The trainer on the real env: 53-dim observations, scaled actions, the curriculum stage and
+    the named reward terms reach the metrics, finite losses, parameters move."""
+    cfg = mappo.make_train_config("default", num_envs=2, unroll_length=3, num_minibatches=2, num_epochs=1,
+                                  hidden=16, first_stage=2)
+    trainer = mappo.Trainer(cfg)
+    assert trainer.env.observation_size == 53 and trainer.env.action_scale == (0.6, 0.4)
+    ts = trainer.init(jax.random.PRNGKey(0))
+    carry = trainer.reset(trainer.segment_key(0), ts.stage)
+    before = jax.tree.map(np.asarray, ts.params)
+    ts, carry, metrics = trainer.step(ts, carry)
+    assert np.all(np.asarray(carry.env_state.stage) == 2)
+    np.testing.assert_allclose(np.asarray(carry.env_state.env.params.r_fov), 1.5)  # stage 3's R_fov
+    for name in ("time", "capture", "collision", "static", "potential", "align", "explore"):
+        assert f"reward/{name}" in metrics
+    assert float(metrics["reward/time"]) == pytest.approx(-0.5)
+    m = mappo.scalars(metrics)
+    assert all(np.isfinite(m[k]) for k in ("loss/total", "loss/value", "loss/policy", "grad_norm"))
+    moved = [not np.array_equal(a, np.asarray(b)) for a, b in zip(jax.tree.leaves(before), jax.tree.leaves(ts.params))]
+    assert all(moved)
