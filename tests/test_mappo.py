@@ -212,6 +212,14 @@ def test_checkpoint_errors(smoke_runs, tmp_path):
         checkpoint.load_resume(full, template, mappo.make_train_config("smoke", learning_rate=1e-2))
     with pytest.raises(FileNotFoundError, match="policy.msgpack"):
         checkpoint.load_policy(tmp_path)
+    import dataclasses
+
+    # extending the budgets of the stage in progress and later ones is allowed, not the past
+    longer = dataclasses.replace(cfg, stage_steps=cfg.stage_steps[:4] + (4 * cfg.stage_steps[4],))
+    ts, meta = checkpoint.load_resume(full, template, longer)
+    assert meta["stage"] == 4 and int(ts.update) == meta["update"]
+    with pytest.raises(ValueError, match="stage_steps"):
+        checkpoint.load_resume(full, template, dataclasses.replace(cfg, stage_steps=(2048,) + cfg.stage_steps[1:]))
     broken = tmp_path / "broken"
     import shutil
 
@@ -308,3 +316,15 @@ def test_one_update_on_the_pgf_env():
     assert all(np.isfinite(m[k]) for k in ("loss/total", "loss/value", "loss/policy", "grad_norm"))
     moved = [not np.array_equal(a, np.asarray(b)) for a, b in zip(jax.tree.leaves(before), jax.tree.leaves(ts.params))]
     assert all(moved)
+
+
+def test_committed_policy_loads_and_acts():
+    """checkpoints/pgf_mappo: the 53-dim PGF-MAPPO policy, actions inside the env's limits."""
+    from pathlib import Path
+
+    policy = checkpoint.load_policy(Path(__file__).resolve().parents[1] / "checkpoints" / "pgf_mappo")
+    assert policy.mean.shape == (53,) and policy.info["config"]["guidance"] == "astar"
+    obs = jax.random.normal(jax.random.PRNGKey(0), (6, 53))
+    h, action = jax.jit(policy.step)(policy.init(6), obs)
+    assert h.shape == (6, 512) and np.all(np.isfinite(np.asarray(action)))
+    assert np.all(np.abs(np.asarray(action)) <= np.array([0.6, 0.4]) + 1e-6)
