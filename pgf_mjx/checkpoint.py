@@ -70,6 +70,8 @@ def load_resume(run_dir: str | Path, template, cfg) -> tuple[Any, dict]:
       ValueError: parts missing or corrupt, or saved by a different configuration.
     """
     folder = Path(run_dir) / RESUME
+    if not folder.exists() and (Path(run_dir) / f".{RESUME}.old").exists():
+        folder = Path(run_dir) / f".{RESUME}.old"  # killed between the two renames of `save_resume`
     meta_path = folder / "meta.json"
     if not meta_path.exists():
         raise FileNotFoundError(
@@ -108,13 +110,17 @@ def save_policy(path: str | Path, params, normalizer, cfg, obs_size: int, action
     path = Path(path)
     path.mkdir(parents=True, exist_ok=True)
     blob = {"params": jax.device_get(params), "mean": jax.device_get(normalizer.mean), "std": jax.device_get(normalizer.std)}
-    (path / "policy.msgpack").write_bytes(serialization.to_bytes(blob))
+    tmp = path / ".policy.msgpack.tmp"
+    tmp.write_bytes(serialization.to_bytes(blob))
+    os.replace(tmp, path / "policy.msgpack")
     info = {
         "obs_size": obs_size, "hidden": cfg.hidden, "shared_trunk": cfg.shared_trunk,
         "normalize_observations": cfg.normalize_observations, "action_scale": list(action_scale),
         "config": _config_dict(cfg),
     }
-    (path / "policy.json").write_text(json.dumps(info, indent=1))
+    tmp = path / ".policy.json.tmp"
+    tmp.write_text(json.dumps(info, indent=1))
+    os.replace(tmp, path / "policy.json")
     return path
 
 
@@ -161,5 +167,9 @@ def load_policy(path: str | Path) -> Policy:
         "mean": jp.zeros((info["obs_size"],)), "std": jp.ones((info["obs_size"],)),
     }
     blob = serialization.from_bytes(template, (path / "policy.msgpack").read_bytes())
+    bad = [jax.tree_util.keystr(k) for (k, a), b in zip(jax.tree_util.tree_leaves_with_path(template), jax.tree.leaves(blob))
+           if jp.shape(a) != jp.shape(b)]
+    if bad:
+        raise ValueError(f"{path}/policy.msgpack does not match its policy.json (shapes differ at {bad[:3]})")
     return Policy(nets=nets, params=blob["params"], mean=jp.asarray(blob["mean"]), std=jp.asarray(blob["std"]),
                   normalize=info["normalize_observations"], action_scale=tuple(info["action_scale"]), info=info)

@@ -18,8 +18,13 @@ Changed for a recurrent, multi-agent policy (see MJX_NOTES.md, "Brax PPO 0.14.2"
 
 The trainer is small functions (`make_networks` in `networks.py`, `rollout`, `compute_gae`, `loss`,
 `sgd_epochs`, `update`) and a host loop (`train`) that runs the curriculum, logs and checkpoints.
-Episodes restart at every checkpoint boundary (`checkpoint_every` updates), so a checkpoint holds
-no env state and `--resume` reproduces an uninterrupted run exactly.
+
+Segments: every `checkpoint_every` updates all episodes restart, a checkpoint is written and the
+curriculum decides. A checkpoint then holds no env state, `--resume` reproduces an uninterrupted
+run exactly, and the capture rate that drives the curriculum is unbiased: it counts only the
+episodes that started early enough in the segment (at least T_max steps before its end) to end
+inside it, captured or truncated. (Counting whatever ended in an update would read ~1.0 whenever
+the arenas started together, since captures end before any truncation can.)
 """
 
 from __future__ import annotations
@@ -37,7 +42,7 @@ from brax.training.acme import running_statistics, specs
 from brax.training.agents.ppo import losses as brax_losses
 from flax import struct
 from jax.sharding import Mesh, NamedSharding, PartitionSpec as P
-from jaxtyping import Array, Bool, Float
+from jaxtyping import Array, Bool, Float, Int
 
 from pgf_mjx import curriculum
 from pgf_mjx.networks import Networks, make_networks
@@ -77,16 +82,17 @@ class TrainConfig:
     # network
     hidden: int = 512
     shared_trunk: bool = True
-    # curriculum: env steps per stage (0-based stages first_stage..4); a stage also ends once the
-    # smoothed capture rate reaches advance_success (None: budgets only) after min_stage_fraction
-    # of its budget
+    # curriculum, decided at segment boundaries: env steps per stage (0-based stages
+    # first_stage..4); a stage also ends once the smoothed capture rate reaches advance_success
+    # (None: budgets only) after min_stage_fraction of its budget
     stage_steps: tuple[int, ...] = (4096, 4096, 4096, 4096, 4096)
     first_stage: int = 0
     advance_success: float | None = 0.9
     min_stage_fraction: float = 0.1
-    success_smoothing: float = 0.8  # EMA factor of the per-update capture rate
-    # bookkeeping
-    checkpoint_every: int = 10  # updates per segment (episodes restart at segment boundaries)
+    success_smoothing: float = 0.5  # EMA factor over segments of the segment's capture rate
+    # bookkeeping: updates per segment (episodes restart, checkpoint, curriculum decision); a
+    # segment must be at least one episode limit (T_max) long
+    checkpoint_every: int = 32
     log_every: int = 1
     n_devices: int | None = None  # None: every local device
 
@@ -102,6 +108,13 @@ class TrainConfig:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
         if self.advance_success is not None and not 0 < self.advance_success <= 1:
             raise ValueError(f"advance_success must be in (0, 1] or None, got {self.advance_success}")
+        for name in ("discount", "gae_lambda", "success_smoothing", "min_stage_fraction"):
+            if not 0 <= getattr(self, name) <= 1:
+                raise ValueError(f"{name} must be in [0, 1], got {getattr(self, name)}")
+        if not 0 < self.clip_epsilon < 1:
+            raise ValueError(f"clip_epsilon must be in (0, 1), got {self.clip_epsilon}")
+        if any(b < 0 for b in self.stage_steps):
+            raise ValueError(f"stage_steps must be >= 0, got {self.stage_steps}")
 
     @property
     def steps_per_update(self) -> int:
@@ -113,13 +126,14 @@ class TrainConfig:
 
 
 PRESETS: dict[str, dict[str, Any]] = {
-    "default": {},
     # the full GPU run (one H100/H200): 4096 arenas x 3 pursuers, 32-step unrolls
     "paper": dict(
         num_envs=4096, unroll_length=32, num_minibatches=4, num_epochs=4, entropy_cost=5e-3,
         stage_steps=(6_000_000, 6_000_000, 8_000_000, 10_000_000, 20_000_000),
         checkpoint_every=20, log_every=5,
     ),
+    # the embedded default: 16 arenas, one 512-step segment per stage
+    "default": dict(num_envs=16, unroll_length=32, checkpoint_every=16, stage_steps=(8192,) * 5),
     # seconds on a CPU: the tiny env, for checking the machinery
     # (its rewards are O(1) per step: no scaling)
     "smoke": dict(env="fast", num_envs=8, unroll_length=8, num_minibatches=2, num_epochs=2, hidden=32,
@@ -219,6 +233,8 @@ class Carry:
     hidden: Float[Array, "bn hs"]
     episode_return: Float[Array, " b"]  # team-mean return of the running episodes
     episode_length: Float[Array, " b"]
+    segment_step: Int[Array, " b"]  # steps since the segment began (the same in every env)
+    episode_start: Int[Array, " b"]  # segment step at which the running episode began
 
 
 @struct.dataclass
@@ -283,6 +299,8 @@ def rollout(env, nets: Networks, cfg: TrainConfig, params, normalizer, carry: Ca
         h = jp.where(per_agent(done, n)[:, None], 0.0, h)
         ret = c.episode_return + jp.mean(nxt.reward, axis=-1)
         length = c.episode_length + 1.0
+        # episodes that started early enough to end inside the segment (unbiased capture rate)
+        counted = done & (c.episode_start + env.max_steps <= cfg.checkpoint_every * cfg.unroll_length)
         out = dict(
             obs=obs, raw_action=raw, log_prob=log_prob, reward=batchify(nxt.reward),
             termination=per_agent(nxt.terminated, n).astype(jp.float32),
@@ -290,11 +308,13 @@ def rollout(env, nets: Networks, cfg: TrainConfig, params, normalizer, carry: Ca
         )
         stats = dict(
             episodes=jp.sum(done), captures=jp.sum(nxt.terminated),
+            counted_episodes=jp.sum(counted), counted_captures=jp.sum(counted & nxt.terminated),
             episode_return=jp.sum(jp.where(done, ret, 0.0)), episode_length=jp.sum(jp.where(done, length, 0.0)),
             **{k_: jp.mean(v) for k_, v in nxt.info.items()},
         )
         c = Carry(env_state=nxt, hidden=h, episode_return=jp.where(done, 0.0, ret),
-                  episode_length=jp.where(done, 0.0, length))
+                  episode_length=jp.where(done, 0.0, length), segment_step=c.segment_step + 1,
+                  episode_start=jp.where(done, c.segment_step + 1, c.episode_start))
         return c, (out, stats)
 
     last, (data, stats) = jax.lax.scan(step, carry, jax.random.split(key, cfg.unroll_length))
@@ -304,8 +324,8 @@ def rollout(env, nets: Networks, cfg: TrainConfig, params, normalizer, carry: Ca
         termination=data["termination"], truncation=data["truncation"], done=data["done"],
         hidden0=carry.hidden,
     )
-    stats = {k: jp.sum(v, axis=0) if k in ("episodes", "captures", "episode_return", "episode_length")
-             else jp.mean(v, axis=0) for k, v in stats.items()}
+    summed = ("episodes", "captures", "counted_episodes", "counted_captures", "episode_return", "episode_length")
+    stats = {k: jp.sum(v, axis=0) if k in summed else jp.mean(v, axis=0) for k, v in stats.items()}
     return last, batch, stats
 
 
@@ -323,12 +343,18 @@ def loss(params, normalizer, batch: Batch, key: jax.Array, nets: Networks, cfg: 
         batch.truncation, batch.termination, batch.reward * cfg.reward_scaling, values, bootstrap,
         cfg.gae_lambda, cfg.discount,
     )
+    # truncated steps carry no advantage (their next observation is another episode's): they are
+    # left out of the advantage statistics and of the policy loss
+    valid = 1.0 - batch.truncation
+    n_valid = jp.maximum(jp.sum(valid), 1.0)
     if cfg.normalize_advantage:
-        advantages = (advantages - advantages.mean()) / (advantages.std() + 1e-8)
+        mean = jp.sum(advantages * valid) / n_valid
+        std = jp.sqrt(jp.sum(((advantages - mean) ** 2) * valid) / n_valid)
+        advantages = (advantages - mean) / (std + 1e-8) * valid
     log_prob = nets.dist.log_prob(logits, batch.raw_action)
     rho = jp.exp(log_prob - batch.log_prob)
     surrogate = jp.minimum(rho * advantages, jp.clip(rho, 1 - cfg.clip_epsilon, 1 + cfg.clip_epsilon) * advantages)
-    policy_loss = -jp.mean(surrogate)
+    policy_loss = -jp.sum(surrogate * valid) / n_valid
     value_loss = 0.5 * cfg.vf_coef * jp.mean((vs - values) ** 2)
     entropy = jp.mean(nets.dist.entropy(logits, key))
     total = policy_loss + value_loss - cfg.entropy_cost * entropy
@@ -343,8 +369,13 @@ def make_optimizer(cfg: TrainConfig) -> optax.GradientTransformation:
     return optax.chain(optax.clip_by_global_norm(cfg.max_grad_norm), optax.adam(cfg.learning_rate))
 
 
-def sgd_epochs(params, opt_state, normalizer, batch: Batch, key, nets: Networks, cfg: TrainConfig, optimizer):
-    """`num_epochs` passes over the unroll in `num_minibatches` minibatches of whole sequences."""
+def sgd_epochs(params, opt_state, normalizer, batch: Batch, key, nets: Networks, cfg: TrainConfig, optimizer,
+               place: Callable[[Batch], Batch] = lambda b: b):
+    """`num_epochs` passes over the unroll in `num_minibatches` minibatches of whole sequences.
+
+    `place` lays a minibatch out over the devices (`Trainer` splits its sequences over the mesh,
+    so every device runs the recurrent loss on its share and the gradients are all-reduced).
+    """
     s = batch.hidden0.shape[0]
     mb = s // cfg.num_minibatches
     grad_fn = jax.value_and_grad(loss, has_aux=True)
@@ -357,6 +388,7 @@ def sgd_epochs(params, opt_state, normalizer, batch: Batch, key, nets: Networks,
             reward=batch.reward[:, idx], termination=batch.termination[:, idx],
             truncation=batch.truncation[:, idx], done=batch.done[:, idx], hidden0=batch.hidden0[idx],
         )
+        sub = place(sub)
         (_, metrics), grads = grad_fn(params, normalizer, sub, k, nets, cfg)
         updates, opt_state = optimizer.update(grads, opt_state, params)
         params = optax.apply_updates(params, updates)
@@ -372,8 +404,10 @@ def sgd_epochs(params, opt_state, normalizer, batch: Batch, key, nets: Networks,
     return params, opt_state, jax.tree.map(jp.mean, metrics)
 
 
-def update(env, nets: Networks, cfg: TrainConfig, optimizer, ts: TrainState, carry: Carry):
-    """One PPO update: rollout at the state's curriculum stage, normalizer update, SGD epochs."""
+def update(env, nets: Networks, cfg: TrainConfig, optimizer, ts: TrainState, carry: Carry,
+           place: Callable[[Batch], Batch] = lambda b: b):
+    """One PPO update: rollout at the state's curriculum stage, normalizer update (before SGD, as
+    in Brax), SGD epochs."""
     key, k_roll, k_sgd = jax.random.split(ts.key, 3)
     es = jax.vmap(env.with_stage, (0, None))(carry.env_state, ts.stage)
     carry = carry.replace(env_state=es)
@@ -381,14 +415,11 @@ def update(env, nets: Networks, cfg: TrainConfig, optimizer, ts: TrainState, car
     normalizer = ts.normalizer
     if cfg.normalize_observations:
         normalizer = running_statistics.update(normalizer, batch.obs[:-1])
-    params, opt_state, metrics = sgd_epochs(ts.params, ts.opt_state, normalizer, batch, k_sgd, nets, cfg, optimizer)
-    rate = stats["captures"] / jp.maximum(stats["episodes"], 1)
-    a = cfg.success_smoothing
-    success = jp.where(stats["episodes"] > 0, a * ts.success + (1 - a) * rate, ts.success)
+    params, opt_state, metrics = sgd_epochs(ts.params, ts.opt_state, normalizer, batch, k_sgd, nets, cfg, optimizer, place)
     steps = cfg.steps_per_update
     ts = ts.replace(
         params=params, opt_state=opt_state, normalizer=normalizer, key=key, update=ts.update + 1,
-        env_steps=ts.env_steps + steps, stage_env_steps=ts.stage_env_steps + steps, success=success,
+        env_steps=ts.env_steps + steps, stage_env_steps=ts.stage_env_steps + steps,
     )
     return ts, carry, {**stats, **metrics}
 
@@ -422,6 +453,17 @@ class Trainer:
         n = self.env.n_pursuers
         if cfg.num_envs % d:
             raise ValueError(f"num_envs={cfg.num_envs} must be a multiple of the {d} devices in use")
+        if (cfg.num_envs * n // cfg.num_minibatches) % d:
+            raise ValueError(
+                f"a minibatch of {cfg.num_envs * n // cfg.num_minibatches} sequences does not split over "
+                f"{d} devices; change num_envs or num_minibatches"
+            )
+        segment = cfg.checkpoint_every * cfg.unroll_length
+        if segment < self.env.max_steps:
+            raise ValueError(
+                f"a segment (checkpoint_every * unroll_length = {segment} steps) must be at least the "
+                f"episode limit ({self.env.max_steps} steps), or no episode could be counted; raise checkpoint_every"
+            )
         if (cfg.num_envs * n) % cfg.num_minibatches:
             raise ValueError(
                 f"num_envs * n_agents = {cfg.num_envs * n} sequences do not split into "
@@ -431,8 +473,15 @@ class Trainer:
         self.replicated = NamedSharding(self.mesh, P())
         self.init = jax.jit(self._init, out_shardings=self.replicated)
         self.reset = jax.jit(self._reset, out_shardings=self.batch_sharding)
+        seq = NamedSharding(self.mesh, P(None, "data"))  # time-major [T, S, ...]
+
+        def place(b: Batch) -> Batch:
+            c = jax.lax.with_sharding_constraint
+            return Batch(**{f.name: c(getattr(b, f.name), self.batch_sharding if f.name == "hidden0" else seq)
+                            for f in dataclasses.fields(Batch)})
+
         self.step = jax.jit(
-            functools.partial(update, self.env, self.nets, cfg, self.optimizer),
+            functools.partial(update, self.env, self.nets, cfg, self.optimizer, place=place),
             in_shardings=(self.replicated, self.batch_sharding),
             out_shardings=(self.replicated, self.batch_sharding, self.replicated),
             donate_argnums=(1,),
@@ -452,8 +501,9 @@ class Trainer:
     def _reset(self, key: jax.Array, stage: jax.Array) -> Carry:
         b, n = self.cfg.num_envs, self.env.n_pursuers
         es = jax.vmap(lambda k: self.env.reset(k, stage))(jax.random.split(key, b))
-        return Carry(env_state=es, hidden=self.nets.initial_hidden(b * n),
-                     episode_return=jp.zeros((b,)), episode_length=jp.zeros((b,)))
+        zeros = jp.zeros((b,), jp.int32)
+        return Carry(env_state=es, hidden=self.nets.initial_hidden(b * n), episode_return=jp.zeros((b,)),
+                     episode_length=jp.zeros((b,)), segment_step=zeros, episode_start=zeros)
 
     def segment_key(self, segment: int) -> jax.Array:
         """The key of the episodes that start at checkpoint segment `segment`."""
@@ -550,11 +600,12 @@ def _num(v: str):
 
 
 def stage_summary(rows: list[dict]) -> list[dict]:
-    """Per curriculum stage: updates, env steps, mean capture rate and return over its updates."""
+    """Per curriculum stage: updates, env steps, its segments' capture rates (mean and last) and
+    the mean episode return over its updates."""
     out = []
     for s in sorted({int(r["stage"]) for r in rows}):
         rs = [r for r in rows if int(r["stage"]) == s]
-        rates = [r["capture_rate"] for r in rs if math.isfinite(r["capture_rate"])]
+        rates = [r["segment_capture_rate"] for r in rs if math.isfinite(r.get("segment_capture_rate", math.nan))]
         rets = [r["episode_return"] for r in rs if math.isfinite(r["episode_return"])]
         out.append({
             "stage": s + 1, "updates": len(rs), "env_steps": int(sum(r["steps"] for r in rs)),
@@ -610,6 +661,10 @@ def train(
         ts, meta = checkpoint.load_resume(run_dir, ts, cfg)
         ts = jax.device_put(ts, trainer.replicated)
         progress(f"resumed {run_dir} at update {meta['update']} (stage {meta['stage'] + 1}, {meta['env_steps']:,} env steps)")
+    if not resume:
+        import shutil
+
+        shutil.rmtree(run_dir / "tb", ignore_errors=True)
     log = _Log(run_dir, int(ts.update) if resume else None)
     n_params = sum(int(x.size) for x in jax.tree.leaves(ts.params))
     progress(
@@ -617,42 +672,62 @@ def train(
         f"{jax.devices()[0].platform} device(s), {n_params:,} parameters, {cfg.total_env_steps:,} env steps budget"
     )
     sgd_per_update = cfg.num_epochs * cfg.num_minibatches
+    ce = cfg.checkpoint_every
     carry = None
-    stage, finished = int(ts.stage), False
+    stage, success = int(ts.stage), float(ts.success)
+    # a resumed run that had already finished stays finished
+    finished = resume and next_stage(cfg, stage, int(ts.stage_env_steps), success)[1]
     window_t, window_steps, window_updates = None, 0, 0
     steady_t, steady_steps = 0.0, 0
     first_update_s = None
     stopped_for_time = False
     seg_t0 = time.perf_counter()
     seg_times: list[float] = []
+    seg_episodes = seg_captures = 0.0
     while not finished:
         u = int(ts.update)
-        if u % cfg.checkpoint_every == 0 or carry is None:
-            carry = trainer.reset(trainer.segment_key(u // cfg.checkpoint_every), ts.stage)
+        if u % ce == 0 or carry is None:
+            carry = trainer.reset(trainer.segment_key(u // ce), ts.stage)
+            seg_episodes = seg_captures = 0.0
         t0 = time.perf_counter()
         ts, carry, metrics = trainer.step(ts, carry)
         row = scalars(metrics)
         dt = time.perf_counter() - t0
+        u += 1
+        if not (math.isfinite(row["loss/total"]) and math.isfinite(row["grad_norm"])):
+            raise FloatingPointError(
+                f"non-finite loss or gradient at update {u} (loss {row['loss/total']}, grad norm "
+                f"{row['grad_norm']}); lower learning_rate or reward_scaling, or check the env's rewards"
+            )
         if first_update_s is None:
             first_update_s = dt
         else:
             steady_t += dt
             steady_steps += cfg.steps_per_update
-        u += 1
         window_steps += cfg.steps_per_update
         window_updates += 1
         if window_t is None:
             window_t, window_steps, window_updates = time.perf_counter(), 0, 0
-        stage_steps, success = int(ts.stage_env_steps), float(ts.success)
+        seg_episodes += row["counted_episodes"]
+        seg_captures += row["counted_captures"]
+        boundary = u % ce == 0
+        seg_rate = math.nan
+        if boundary and seg_episodes:
+            seg_rate = seg_captures / seg_episodes
+            a = cfg.success_smoothing
+            success = a * success + (1 - a) * seg_rate if int(ts.stage_env_steps) > cfg.steps_per_update * ce else seg_rate
+        stage_steps = int(ts.stage_env_steps)
         row = {"update": u, "env_steps": int(ts.env_steps), "stage": stage, "steps": cfg.steps_per_update,
-               "success": success, **row, "wall_s": time.perf_counter() - t_start}
+               "segment_capture_rate": seg_rate, "success": success, **row, "wall_s": time.perf_counter() - t_start}
         log.add(row)
-        new_stage, finished = next_stage(cfg, stage, stage_steps, success)
-        if new_stage != stage:
-            progress(f"stage {stage + 1} -> {new_stage + 1} after {stage_steps:,} env steps (smoothed capture rate {success:.2f})")
-            ts = ts.replace(stage=jp.int32(new_stage), stage_env_steps=jp.int32(0), success=jp.float32(0.0))
+        if boundary:
+            new_stage, finished = next_stage(cfg, stage, stage_steps, success)
+            ts = ts.replace(success=jp.float32(success))
+            if new_stage != stage:
+                progress(f"stage {stage + 1} -> {new_stage + 1} after {stage_steps:,} env steps (smoothed capture rate {success:.2f})")
+                ts = ts.replace(stage=jp.int32(new_stage), stage_env_steps=jp.int32(0), success=jp.float32(0.0))
+                stage, success = new_stage, 0.0
             ts = jax.device_put(ts, trainer.replicated)
-            stage = new_stage
         if u % cfg.log_every == 0 or finished:
             elapsed = time.perf_counter() - window_t
             rate = window_steps / elapsed if elapsed > 0 and window_updates else math.nan
@@ -660,18 +735,17 @@ def train(
             progress(
                 f"update {u:5d} | stage {row['stage'] + 1} | {int(ts.env_steps):>11,} env steps | "
                 f"{rate:9,.0f} env-steps/s | {sgd:6.1f} sgd/s | return {row['episode_return']:9.1f} | "
-                f"capture {row['capture_rate']:.2f} | success {success:.2f} | loss {row['loss/total']:.3f}"
+                f"capture {row['capture_rate']:.2f} | success {row['success']:.2f} | loss {row['loss/total']:.3f}"
             )
             window_t, window_steps, window_updates = time.perf_counter(), 0, 0
-        if u % cfg.checkpoint_every == 0 or finished:
+        if boundary:
             checkpoint.save_resume(run_dir, ts, cfg)
             checkpoint.save_policy(run_dir, ts.params, ts.normalizer, cfg, trainer.env.observation_size, trainer.env.action_scale)
             log.flush()
             seg_times.append(time.perf_counter() - seg_t0)
             seg_t0 = time.perf_counter()
             elapsed = time.perf_counter() - t_start
-            next_seg = max(seg_times[-3:]) if len(seg_times) > 1 else seg_times[-1]
-            if not finished and time_limit is not None and elapsed + 1.1 * next_seg > time_limit:
+            if not finished and time_limit is not None and elapsed + 1.1 * max(seg_times[-3:]) > time_limit:
                 stopped_for_time = True
                 progress(f"stopping for the time limit at update {u} ({elapsed:.0f} s); continue with --resume")
                 break

@@ -251,6 +251,11 @@ class PGFEnv:
         return self.env.action_size
 
     @property
+    def max_steps(self) -> int:
+        """The episode limit T_max (control steps)."""
+        return self.env.cfg.max_steps
+
+    @property
     def action_scale(self) -> tuple[float, float]:
         """Largest |dtheta| (rad) and |dv| (m/s) per step: a policy's [-1, 1] action times this."""
         return (self.env.cfg.max_turn, self.env.cfg.max_accel)

@@ -3,6 +3,7 @@ resume and the multi-device path (on the tiny `FastEnv`; one update on the real 
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 import textwrap
@@ -59,13 +60,14 @@ def test_gae_matches_python_loop_with_dones_and_truncation():
     assert np.all(adv[trunc == 1] == 0)
 
 
-def test_parameter_count_shared_and_separate_trunks(capsys):
+def test_parameter_count_shared_and_separate_trunks():
     shared = networks.count_params(networks.make_networks(53).init(jax.random.PRNGKey(0)))
     separate = networks.count_params(networks.make_networks(53, shared_trunk=False).init(jax.random.PRNGKey(0)))
     print(f"parameters: shared trunk {shared:,}, separate trunks {separate:,}")
-    assert abs(shared - 1.87e6) / 1.87e6 < 0.005
-    assert abs(separate - 3.7e6) / 3.7e6 < 0.02
-    assert "1,869,829" in capsys.readouterr().out
+    # 53->512 (+LN), 512->512 (+LN), GRU(512) with flax's biases, heads 512->4 and 512->1
+    expected = (53 * 512 + 512 + 1024) + (512 * 512 + 512 + 1024) + (6 * 512 * 512 + 4 * 512) + (512 * 4 + 4) + 513
+    assert shared == expected == 1_869_829  # the paper's ~1.87 M
+    assert separate == 2 * (expected - 2565) + 2565  # two trunks, the same heads: ~3.7 M
 
 
 def test_hidden_state_reset_inside_a_sequence():
@@ -88,7 +90,7 @@ def test_hidden_state_reset_inside_a_sequence():
     np.testing.assert_allclose(logits[: k + 1], no_done[: k + 1], atol=1e-6)
 
 
-def test_batchify_ordering_of_obs_dones_rewards_and_hidden():
+def test_batchify_ordering_and_the_loss_replays_the_rollout():
     b, n = 5, 3  # b != n: a swapped order cannot broadcast silently
     idx = np.stack(np.meshgrid(np.arange(b), np.arange(n), indexing="ij"), axis=-1)  # [env, agent]
     obs = jp.asarray(idx, jp.float32)
@@ -126,6 +128,12 @@ def test_batchify_ordering_of_obs_dones_rewards_and_hidden():
     # hidden rows zeroed exactly where the last step ended an episode
     zero = np.all(np.asarray(last.hidden) == 0, axis=-1)
     np.testing.assert_array_equal(zero, done[-1])
+    # the loss's replay from the stored hidden state gives the behaviour log-probs (ratio 1) with
+    # the rollout's parameters and normalizer: hidden carry and resets line up
+    _, aux = mappo.loss(ts.params, ts.normalizer, batch, jax.random.PRNGKey(4), trainer.nets, cfg)
+    assert abs(float(aux["approx_kl"])) < 1e-6 and float(aux["clip_fraction"]) == 0.0
+    logits, _, _ = trainer.nets.unroll(ts.params, batch.hidden0, batch.obs[:-1], batch.done)
+    np.testing.assert_allclose(trainer.nets.dist.log_prob(logits, batch.raw_action), batch.log_prob, atol=1e-5)
 
 
 def test_curriculum_rule():
@@ -212,6 +220,13 @@ def test_checkpoint_errors(smoke_runs, tmp_path):
         checkpoint.load_resume(full, template, mappo.make_train_config("smoke", learning_rate=1e-2))
     with pytest.raises(FileNotFoundError, match="policy.msgpack"):
         checkpoint.load_policy(tmp_path)
+    mismatched = tmp_path / "mismatched"
+    mismatched.mkdir()
+    shutil.copy(full / "policy.msgpack", mismatched / "policy.msgpack")
+    info = json.loads((full / "policy.json").read_text())
+    (mismatched / "policy.json").write_text(json.dumps({**info, "hidden": 2 * info["hidden"]}))
+    with pytest.raises(ValueError, match="does not match its policy.json"):
+        checkpoint.load_policy(mismatched)
     import dataclasses
 
     # extending the budgets of the stage in progress and later ones is allowed, not the past
@@ -221,8 +236,6 @@ def test_checkpoint_errors(smoke_runs, tmp_path):
     with pytest.raises(ValueError, match="stage_steps"):
         checkpoint.load_resume(full, template, dataclasses.replace(cfg, stage_steps=(2048,) + cfg.stage_steps[1:]))
     broken = tmp_path / "broken"
-    import shutil
-
     shutil.copytree(full / "resume", broken / "resume")
     part = broken / "resume" / "state.msgpack.00"
     part.write_bytes(part.read_bytes()[:-1] + b"\0")
@@ -254,17 +267,17 @@ def test_policy_loader_is_deterministic_and_matches_training_params(smoke_runs):
 
 def test_stage_reaches_the_env(smoke_runs):
     trainer = smoke_runs[-1]
-    ts = trainer.init(jax.random.PRNGKey(0)).replace(stage=jp.int32(3))
+    ts = jax.device_put(trainer.init(jax.random.PRNGKey(0)).replace(stage=jp.int32(3)), trainer.replicated)
     carry = trainer.reset(jax.random.PRNGKey(1), jp.int32(0))
     ts, carry, _ = trainer.step(ts, carry)
     assert np.all(np.asarray(carry.env_state.stage) == 3)
 
 
 _TWO_DEVICES = textwrap.dedent(
-    """
+    r"""
     import os
     os.environ["XLA_FLAGS"] = "--xla_force_host_platform_device_count=2 --xla_cpu_enable_concurrency_optimized_scheduler=false"
-    import json, jax, numpy as np
+    import json, re, jax, numpy as np
     from pgf_mjx import mappo
     from pgf_mjx.fast_env import FastEnv
     assert len(jax.devices()) == 2, jax.devices()
@@ -274,11 +287,15 @@ _TWO_DEVICES = textwrap.dedent(
         tr = mappo.Trainer(cfg, FastEnv(), mappo.make_mesh(n))
         ts = tr.init(jax.random.PRNGKey(0))
         carry = tr.reset(tr.segment_key(0), ts.stage)
+        step = tr.step.lower(ts, carry).compile()
+        hlo = step.as_text()
         losses = []
         for _ in range(3):
-            ts, carry, m = tr.step(ts, carry)
+            ts, carry, m = step(ts, carry)
             losses.append(float(m["loss/total"]))
-        out[n] = {"losses": losses, "shards": len(carry.hidden.sharding.device_set),
+        # the GRU's matmuls in the loss run on this device's share of a minibatch (6 / n sequences)
+        per_device = sorted(set(int(r) for r in re.findall(r"f32\[(\d+),32\]\{1,0\} dot\(", hlo)))
+        out[n] = {"losses": losses, "shards": len(carry.hidden.sharding.device_set), "dot_rows": per_device,
                   "param": float(np.asarray(jax.tree.leaves(ts.params)[0]).sum())}
     print(json.dumps(out))
     """
@@ -292,6 +309,7 @@ def test_two_cpu_devices_match_one():
     assert res.returncode == 0, res.stderr[-3000:]
     out = json.loads(res.stdout.strip().splitlines()[-1])
     assert out["1"]["shards"] == 1 and out["2"]["shards"] == 2
+    assert 3 in out["2"]["dot_rows"] and 3 not in out["1"]["dot_rows"], out  # SGD split over the 2 devices
     np.testing.assert_allclose(out["2"]["losses"], out["1"]["losses"], rtol=1e-4, atol=1e-6)
     np.testing.assert_allclose(out["2"]["param"], out["1"]["param"], rtol=1e-4)
 
@@ -300,7 +318,7 @@ def test_one_update_on_the_pgf_env():
     """The trainer on the real env: 53-dim observations, scaled actions, the curriculum stage and
     the named reward terms reach the metrics, finite losses, parameters move."""
     cfg = mappo.make_train_config("default", num_envs=2, unroll_length=3, num_minibatches=2, num_epochs=1,
-                                  hidden=16, first_stage=2)
+                                  hidden=16, first_stage=2, checkpoint_every=200)
     trainer = mappo.Trainer(cfg)
     assert trainer.env.observation_size == 53 and trainer.env.action_scale == (0.6, 0.4)
     ts = trainer.init(jax.random.PRNGKey(0))
@@ -328,3 +346,24 @@ def test_committed_policy_loads_and_acts():
     h, action = jax.jit(policy.step)(policy.init(6), obs)
     assert h.shape == (6, 512) and np.all(np.isfinite(np.asarray(action)))
     assert np.all(np.abs(np.asarray(action)) <= np.array([0.6, 0.4]) + 1e-6)
+
+
+def test_curriculum_counts_only_episodes_that_can_end_in_the_segment():
+    """Episodes count toward the capture rate only if they started >= T_max steps before the
+    segment's end: FastEnv with T_max 24 in 32-step segments counts starts 0..8."""
+    import functools
+
+    cfg = mappo.make_train_config("smoke", num_envs=4, num_minibatches=2)  # 4 updates x 8 steps
+    for radius, episodes, captures in ((2.0, 4 * 9, 4 * 9), (0.0, 4, 0)):
+        # radius 2: every episode is captured on its first step (starts 0, 1, ..., 8 count);
+        # radius 0: nothing is ever captured, each env's one counted episode is truncated at 24
+        env = FastEnv(capture_radius=radius)
+        trainer = mappo.Trainer(cfg, env)
+        ts = trainer.init(jax.random.PRNGKey(0))
+        carry = trainer.reset(trainer.segment_key(0), ts.stage)
+        roll = jax.jit(functools.partial(mappo.rollout, env, trainer.nets, cfg, ts.params, ts.normalizer))
+        counted = np.zeros(2)
+        for u in range(cfg.checkpoint_every):  # one segment of unrolls (the counting lives in `rollout`)
+            carry, _, m = roll(carry, jax.random.PRNGKey(u))
+            counted += [float(m["counted_episodes"]), float(m["counted_captures"])]
+        assert counted.tolist() == [episodes, captures], (radius, counted)

@@ -152,6 +152,7 @@ def test_no_penetration_in_long_full_speed_driving(dense_env):
     state = dense_env.vreset(jax.random.split(jax.random.PRNGKey(3), batch))
     rng = np.random.default_rng(1)
     worst_static, worst_robot, hits = np.inf, np.inf, 0
+    clearance = jax.jit(physics.static_clearance, static_argnums=(3, 4))  # one trace per obstacle count
     for _ in range(500):
         action = np.stack([rng.uniform(-0.6, 0.6, (batch, 3)), np.full((batch, 3), 0.4)], axis=-1)
         state = dense_env.auto_step(state, jp.asarray(action, dtype=jp.float32))
@@ -159,8 +160,8 @@ def test_no_penetration_in_long_full_speed_driving(dense_env):
         assert np.all(np.isfinite(pose))
         for b in range(batch):
             lay = env.bank.layout(int(state.layout[b]))
-            gap, _ = physics.static_clearance(
-                jp.asarray(pose[b, :, :2]), jp.asarray(lay.centers), jp.asarray(lay.radii), lay.arena_size,
+            gap, _ = clearance(
+                jp.asarray(pose[b, :, :2]), jp.asarray(lay.centers), jp.asarray(lay.radii), float(lay.arena_size),
                 layout.ROBOT_RADIUS,
             )
             worst_static = min(worst_static, float(gap.min()))

@@ -45,8 +45,9 @@ def main(argv=None) -> None:
     for ax in axes:
         for s in range(len(bounds) - 1):
             ax.axvspan(bounds[s], bounds[s + 1], color=f"C{s}", alpha=0.08, lw=0)
+    stages = [int(first["stage"][0])] + [int(first["stage"][e]) for e in edges]
     for s in range(len(bounds) - 1):
-        axes[0].text((bounds[s] + bounds[s + 1]) / 2, 1.02, f"S{s + 1}", transform=axes[0].get_xaxis_transform(),
+        axes[0].text((bounds[s] + bounds[s + 1]) / 2, 1.02, f"S{stages[s] + 1}", transform=axes[0].get_xaxis_transform(),
                      ha="center", va="bottom", fontsize=8)
     for run, label in zip(runs, labels):
         x = run["env_steps"] / 1e6
