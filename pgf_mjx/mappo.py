@@ -79,6 +79,10 @@ class TrainConfig:
     reward_scaling: float = 0.01
     normalize_advantage: bool = True
     normalize_observations: bool = True
+    # Random Network Distillation (the "MAPPO + RND" baseline): intrinsic reward weight, in units of
+    # the scaled reward (0: off), and predictor Adam steps per update on the unroll's observations
+    rnd_coef: float = 0.0
+    rnd_steps: int = 4
     # network
     hidden: int = 512
     shared_trunk: bool = True
@@ -111,6 +115,8 @@ class TrainConfig:
         for name in ("discount", "gae_lambda", "success_smoothing", "min_stage_fraction"):
             if not 0 <= getattr(self, name) <= 1:
                 raise ValueError(f"{name} must be in [0, 1], got {getattr(self, name)}")
+        if self.rnd_coef < 0 or self.rnd_steps < 1:
+            raise ValueError(f"rnd_coef must be >= 0 and rnd_steps >= 1, got {self.rnd_coef}, {self.rnd_steps}")
         if not 0 < self.clip_epsilon < 1:
             raise ValueError(f"clip_epsilon must be in (0, 1), got {self.clip_epsilon}")
         if any(b < 0 for b in self.stage_steps):
@@ -223,6 +229,7 @@ class TrainState:
     env_steps: jax.Array
     stage_env_steps: jax.Array
     success: jax.Array  # smoothed capture rate in the current stage
+    rnd: Any = None  # rnd.RNDState when cfg.rnd_coef > 0
 
 
 @struct.dataclass
@@ -412,6 +419,16 @@ def update(env, nets: Networks, cfg: TrainConfig, optimizer, ts: TrainState, car
     es = jax.vmap(env.with_stage, (0, None))(carry.env_state, ts.stage)
     carry = carry.replace(env_state=es)
     carry, batch, stats = rollout(env, nets, cfg, ts.params, ts.normalizer, carry, k_roll)
+    rnd_state = ts.rnd
+    if cfg.rnd_coef > 0:
+        from pgf_mjx.rnd import RND
+
+        rnd = RND(nets.obs_size)
+        rnd_state, intrinsic = rnd.intrinsic_reward(rnd_state, batch.obs[1:], batch.done)
+        # added before `loss` scales rewards by reward_scaling, so rnd_coef is in scaled units
+        batch = batch.replace(reward=batch.reward + (cfg.rnd_coef / cfg.reward_scaling) * intrinsic)
+        rnd_state, rnd_loss = rnd.update(rnd_state, batch.obs[:-1].reshape(-1, nets.obs_size), cfg.rnd_steps)
+        stats = {**stats, "reward/intrinsic": jp.mean(intrinsic), "rnd/loss": rnd_loss}
     normalizer = ts.normalizer
     if cfg.normalize_observations:
         normalizer = running_statistics.update(normalizer, batch.obs[:-1])
@@ -419,7 +436,7 @@ def update(env, nets: Networks, cfg: TrainConfig, optimizer, ts: TrainState, car
     steps = cfg.steps_per_update
     ts = ts.replace(
         params=params, opt_state=opt_state, normalizer=normalizer, key=key, update=ts.update + 1,
-        env_steps=ts.env_steps + steps, stage_env_steps=ts.stage_env_steps + steps,
+        env_steps=ts.env_steps + steps, stage_env_steps=ts.stage_env_steps + steps, rnd=rnd_state,
     )
     return ts, carry, {**stats, **metrics}
 
@@ -492,10 +509,16 @@ class Trainer:
         params = self.nets.init(k_params)
         normalizer = running_statistics.init_state(specs.Array((self.env.observation_size,), jp.dtype("float32")))
         zero = jp.int32(0)
+        rnd_state = None
+        if self.cfg.rnd_coef > 0:
+            from pgf_mjx.rnd import RND
+
+            key, k_rnd = jax.random.split(key)
+            rnd_state = RND(self.env.observation_size).init(k_rnd)
         return TrainState(
             params=params, opt_state=self.optimizer.init(params), normalizer=normalizer, key=key,
             stage=jp.int32(self.cfg.first_stage), update=zero, env_steps=zero, stage_env_steps=zero,
-            success=jp.float32(0.0),
+            success=jp.float32(0.0), rnd=rnd_state,
         )
 
     def _reset(self, key: jax.Array, stage: jax.Array) -> Carry:
