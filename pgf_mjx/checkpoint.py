@@ -25,7 +25,7 @@ from typing import Any
 import jax
 import jax.numpy as jp
 from brax.training.acme import running_statistics
-from flax import serialization
+from flax import serialization, struct
 from jaxtyping import Array, Float
 
 PART_BYTES = 15 * 2**20
@@ -173,3 +173,63 @@ def load_policy(path: str | Path) -> Policy:
         raise ValueError(f"{path}/policy.msgpack does not match its policy.json (shapes differ at {bad[:3]})")
     return Policy(nets=nets, params=blob["params"], mean=jp.asarray(blob["mean"]), std=jp.asarray(blob["std"]),
                   normalize=info["normalize_observations"], action_scale=tuple(info["action_scale"]), info=info)
+
+
+@struct.dataclass
+class DrivenState:
+    """An env state with the policy's hidden state beside it (`PolicyDriver`)."""
+
+    inner: Any
+    hidden: Float[Array, "n hs"]
+
+    # the guidance layer's fields, for renderers and evaluators
+    @property
+    def env(self):
+        return self.inner.env
+
+    @property
+    def done(self):
+        return self.inner.done
+
+    @property
+    def obs(self):
+        return self.inner.obs
+
+    @property
+    def hfsm(self):
+        return self.inner.hfsm
+
+    @property
+    def belief(self):
+        return self.inner.belief
+
+    @property
+    def path(self):
+        return self.inner.path
+
+    @property
+    def waypoint(self):
+        return self.inner.waypoint
+
+
+class PolicyDriver:
+    """An env driven by a recurrent `Policy` through a stateless `act(state)`, for code that rolls
+    out `state -> action` functions (the renderers): the state carries the GRU state, `act` reads
+    the action off it and `step` advances both (the network runs twice per step; both are the
+    same deterministic function of the same inputs)."""
+
+    def __init__(self, env, policy: Policy):
+        if env.observation_size != policy.mean.shape[0]:
+            raise ValueError(f"the policy takes {policy.mean.shape[0]} observations, the env gives {env.observation_size}")
+        self.env = env
+        self.policy = policy
+
+    def reset(self, key: jax.Array) -> DrivenState:
+        return DrivenState(inner=self.env.reset(key), hidden=self.policy.init(self.env.n_pursuers))
+
+    def act(self, state: DrivenState):
+        return self.policy.step(state.hidden, state.inner.obs)[1]
+
+    def step(self, state: DrivenState, action) -> DrivenState:
+        hidden, _ = self.policy.step(state.hidden, state.inner.obs)
+        return DrivenState(inner=self.env.step(state.inner, action), hidden=hidden)

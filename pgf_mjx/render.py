@@ -370,22 +370,29 @@ def make_policy(env: Any, controller: str = "search", checkpoint: str | os.PathL
       env: a `PursuitEnv`.
       controller: "search" (the reactive scripted searcher, `pgf_mjx.scripted.search_action`) or
         "pid" (the guidance layer's PID rule controller on `pgf_mjx.pgf.PGFEnv`).
-      checkpoint: a trained policy; given, it replaces `controller`.
+      checkpoint: a trained policy folder (policy.msgpack + policy.json, e.g. checkpoints/pgf_mappo);
+        given, it replaces `controller` and runs on the guidance layer with the switches it was
+        trained with (deterministic actions, `checkpoint.PolicyDriver`).
 
     Returns:
       (rollout env, policy): the rollout env is `env`, or the guidance-layer env wrapping it.
 
     Raises:
-      ValueError: unknown controller, or a checkpoint (none can be loaded before the trainer).
+      ValueError: unknown controller, or no policy at `checkpoint`.
       RuntimeError: "pid" without the guidance layer in this checkout.
     """
     if checkpoint is not None:
-        path = Path(checkpoint)
-        where = f"no checkpoint at {path}" if not path.exists() else f"cannot load {path}"
-        raise ValueError(
-            f"{where}: trained checkpoints and their loader arrive with the trainer (issue 5); "
-            "until then render a scripted controller (drop --checkpoint, use --controller search|pid)"
-        )
+        from pgf_mjx import checkpoint as ckpt, pgf
+
+        try:
+            policy = ckpt.load_policy(checkpoint)
+        except FileNotFoundError as err:
+            raise ValueError(str(err)) from err
+        trained = policy.info["config"]
+        pgf_env = pgf.PGFEnv(env, pgf.make_pgf_config(
+            guidance=trained["guidance"], allocator=trained["allocator"], suppression=trained["suppression"]))
+        driver = ckpt.PolicyDriver(pgf_env, policy)
+        return driver, driver.act
     if controller == "search":
         from pgf_mjx import scripted
 

@@ -24,7 +24,7 @@ from pathlib import Path
 
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--checkpoint", default=None, help="trained policy (arrives with the trainer, issue 5)")
+    p.add_argument("--checkpoint", default=None, help="trained policy folder (e.g. checkpoints/pgf_mappo); replaces --controller")
     p.add_argument("--controller", default="pid", choices=["search", "pid"],
                    help="scripted controller when no checkpoint is given (pid needs the guidance layer)")
     p.add_argument("--size", type=int, default=20, choices=[10, 15, 20], help="arena side, metres")

@@ -5,7 +5,7 @@
 
 Writes `<out-dir>/trajectory_s<size>_l<layout>_seed<seed>.png` (obstacles, pursuer paths with
 start circles and end triangles, the evader's path ending in a star) and, when the rollout carries
-a confidence map (the guidance layer: `--controller pid`, or a checkpoint once the trainer lands),
+a confidence map (the guidance layer: `--controller pid`, or `--checkpoint checkpoints/pgf_mappo`),
 `confidence_...png` of the map at capture. Without one it says so and writes no confidence figure.
 The episode is the one `render/export_video.py` renders for the same arguments.
 """
@@ -20,7 +20,7 @@ from pathlib import Path
 
 def main(argv: list[str] | None = None) -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--checkpoint", default=None, help="trained policy (arrives with the trainer, issue 5)")
+    p.add_argument("--checkpoint", default=None, help="trained policy folder (e.g. checkpoints/pgf_mappo); replaces --controller")
     p.add_argument("--controller", default="pid", choices=["search", "pid"])
     p.add_argument("--size", type=int, default=20, choices=[10, 15, 20], help="arena side, metres")
     p.add_argument("--layout", type=int, default=0, help="evaluation layout index (15/20 m arenas)")

@@ -265,6 +265,25 @@ def test_policy_loader_is_deterministic_and_matches_training_params(smoke_runs):
         policy.step(h, jp.zeros((3, 5)))
 
 
+def test_policy_driver_carries_the_hidden_state(smoke_runs):
+    """The renderers' stateless `act(state)` over a recurrent policy equals the explicit loop."""
+    _, full, _, _, _ = smoke_runs
+    policy = checkpoint.load_policy(full)
+    env = FastEnv()
+    driver = checkpoint.PolicyDriver(env, policy)
+    state = driver.reset(jax.random.PRNGKey(7))
+    ref, h = env.reset(jax.random.PRNGKey(7)), policy.init(env.n_pursuers)
+    for _ in range(6):
+        state = driver.step(state, driver.act(state))
+        h, action = policy.step(h, ref.obs)
+        ref = env.step(ref, action)
+    np.testing.assert_allclose(state.hidden, h, atol=1e-6)
+    np.testing.assert_allclose(state.inner.pos, ref.pos, atol=1e-6)
+    assert not np.allclose(np.asarray(h), 0.0)
+    with pytest.raises(ValueError, match="observations"):
+        checkpoint.PolicyDriver(FastEnv(n_pursuers=2), policy)
+
+
 def test_stage_reaches_the_env(smoke_runs):
     trainer = smoke_runs[-1]
     ts = jax.device_put(trainer.init(jax.random.PRNGKey(0)).replace(stage=jp.int32(3)), trainer.replicated)

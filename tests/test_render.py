@@ -305,7 +305,7 @@ def test_bad_input_says_what_to_change(plain, train_env, trace, tmp_path):
         render.make_rollout(env, lambda s: None, 0)
     with pytest.raises(ValueError, match="steps"):
         render.make_rollout(env, lambda s: None, env.cfg.max_steps + 1)
-    with pytest.raises(ValueError, match="issue 5"):
+    with pytest.raises(ValueError, match="no policy in"):
         render.make_policy(env, "search", checkpoint=tmp_path / "missing.ckpt")
     with pytest.raises(ValueError, match="controller"):
         render.make_policy(env, "greedy")
@@ -338,5 +338,5 @@ def test_cli_frame_and_errors(backend, tmp_path):
         cli.main(["--size", "10", "--layout", "2"])
     with pytest.raises(SystemExit, match="grid video"):
         cli.main(["--episodes", "4", "--camera", "chase"])
-    with pytest.raises(SystemExit, match="issue 5"):
+    with pytest.raises(SystemExit, match="no policy in"):
         cli.main(["--size", "10", "--checkpoint", str(tmp_path / "nope"), "--out", str(tmp_path / "f.png")])
