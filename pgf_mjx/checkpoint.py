@@ -115,7 +115,8 @@ def save_policy(path: str | Path, params, normalizer, cfg, obs_size: int, action
     os.replace(tmp, path / "policy.msgpack")
     info = {
         "obs_size": obs_size, "hidden": cfg.hidden, "shared_trunk": cfg.shared_trunk,
-        "normalize_observations": cfg.normalize_observations, "action_scale": list(action_scale),
+        "normalize_observations": cfg.normalize_observations, "obs_clip": cfg.obs_clip,
+        "action_scale": list(action_scale),
         "config": _config_dict(cfg),
     }
     tmp = path / ".policy.json.tmp"
@@ -137,6 +138,7 @@ class Policy:
     normalize: bool
     action_scale: tuple[float, float]
     info: dict
+    obs_clip: float | None = None  # normalised observations clipped to +-obs_clip, as in training
 
     def init(self, batch: int) -> Float[Array, "b hs"]:
         return self.nets.initial_hidden(batch)
@@ -145,13 +147,17 @@ class Policy:
         if obs.shape[-1] != self.mean.shape[0]:
             raise ValueError(f"policy takes observations of size {self.mean.shape[0]}, got shape {obs.shape}")
         if self.normalize:
-            obs = running_statistics.normalize(obs, running_statistics.NestedMeanStd(mean=self.mean, std=self.std))
+            obs = running_statistics.normalize(
+                obs, running_statistics.NestedMeanStd(mean=self.mean, std=self.std), max_abs_value=self.obs_clip)
         h, logits, _ = self.nets.apply(self.params, h, obs)
         return h, self.nets.dist.mode(logits) * jp.asarray(self.action_scale, jp.float32)
 
 
-def load_policy(path: str | Path) -> Policy:
-    """The inference policy saved by `save_policy` (a folder holding policy.msgpack and policy.json)."""
+def load_policy(path: str | Path, obs_clip: float | None | str = "trained") -> Policy:
+    """The inference policy saved by `save_policy` (a folder holding policy.msgpack and policy.json).
+
+    `obs_clip`: "trained" uses the clip the policy was trained with (none for policies saved before
+    the option existed); a number or None overrides it (an inference-time variant)."""
     from pgf_mjx.networks import make_networks
 
     path = Path(path)
@@ -172,7 +178,8 @@ def load_policy(path: str | Path) -> Policy:
     if bad:
         raise ValueError(f"{path}/policy.msgpack does not match its policy.json (shapes differ at {bad[:3]})")
     return Policy(nets=nets, params=blob["params"], mean=jp.asarray(blob["mean"]), std=jp.asarray(blob["std"]),
-                  normalize=info["normalize_observations"], action_scale=tuple(info["action_scale"]), info=info)
+                  normalize=info["normalize_observations"], action_scale=tuple(info["action_scale"]), info=info,
+                  obs_clip=info.get("obs_clip") if obs_clip == "trained" else obs_clip)
 
 
 @struct.dataclass

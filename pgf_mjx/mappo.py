@@ -79,6 +79,11 @@ class TrainConfig:
     reward_scaling: float = 0.01
     normalize_advantage: bool = True
     normalize_observations: bool = True
+    # normalised observations clipped to +-obs_clip (None: not clipped, as the committed policy was
+    # trained). A slot almost constant on the training map (the agent's own belief cell: std 1e-3)
+    # turns a value it rarely takes into an input of ~1000 on other maps; clipping is untested in
+    # training so far (clipping the committed policy only at inference lowered its 15x15 SR)
+    obs_clip: float | None = None
     # Random Network Distillation (the "MAPPO + RND" baseline): intrinsic reward weight, in units of
     # the scaled reward (0: off), and predictor Adam steps per update on the unroll's observations
     rnd_coef: float = 0.0
@@ -115,6 +120,8 @@ class TrainConfig:
         for name in ("discount", "gae_lambda", "success_smoothing", "min_stage_fraction"):
             if not 0 <= getattr(self, name) <= 1:
                 raise ValueError(f"{name} must be in [0, 1], got {getattr(self, name)}")
+        if self.obs_clip is not None and not self.obs_clip > 0:
+            raise ValueError(f"obs_clip must be > 0 or None, got {self.obs_clip}")
         if self.rnd_coef < 0 or self.rnd_steps < 1:
             raise ValueError(f"rnd_coef must be >= 0 and rnd_steps >= 1, got {self.rnd_coef}, {self.rnd_steps}")
         if not 0 < self.clip_epsilon < 1:
@@ -282,7 +289,7 @@ def compute_gae(
 def _normalize(normalizer, obs, cfg: TrainConfig):
     if not cfg.normalize_observations:
         return obs
-    return running_statistics.normalize(obs, normalizer)
+    return running_statistics.normalize(obs, normalizer, max_abs_value=cfg.obs_clip)
 
 
 def rollout(env, nets: Networks, cfg: TrainConfig, params, normalizer, carry: Carry, key: jax.Array):

@@ -58,6 +58,8 @@ def main(argv=None) -> None:
     p.add_argument("--layouts", type=int, default=100, help="evaluation layouts per dense size")
     p.add_argument("--steps", type=int, default=512)
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--obs-clip", type=float, default=None,
+                   help="clip normalised observations to +-this at inference (default: as trained)")
     p.add_argument("--out", default="results")
     args = p.parse_args(argv)
     os.environ["XLA_FLAGS"] = (os.environ.get("XLA_FLAGS", "") + " --xla_cpu_enable_concurrency_optimized_scheduler=false").strip()
@@ -65,7 +67,7 @@ def main(argv=None) -> None:
 
     from pgf_mjx import checkpoint, rule_eval
 
-    policy = checkpoint.load_policy(args.policy)
+    policy = checkpoint.load_policy(args.policy, "trained" if args.obs_clip is None else args.obs_clip)
     trained = policy.info["config"]
     switches = {k: trained[k] for k in ("guidance", "allocator", "suppression")}
     name = args.name or Path(args.policy).name
@@ -83,7 +85,7 @@ def main(argv=None) -> None:
                "rollout_s": res["wall_s"], "total_s": time.perf_counter() - t0}
         rows.append(row)
         print(json.dumps(row), flush=True)
-    meta = {"device": device, "policy": args.policy, "switches": switches, "args": vars(args)}
+    meta = {"device": device, "policy": args.policy, "switches": switches, "obs_clip": policy.obs_clip, "args": vars(args)}
     (out / f"{name}_table.json").write_text(json.dumps({**meta, "rows": rows}, indent=1))
     lines = [
         f"{name}, {args.episodes} episodes per size, R_fov 2.0 m, evader 1.3 m/s, T_max {args.steps} ({device}).",

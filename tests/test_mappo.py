@@ -263,6 +263,12 @@ def test_policy_loader_is_deterministic_and_matches_training_params(smoke_runs):
     np.testing.assert_allclose(a1, np.tanh(np.asarray(logits[:, :2])), atol=1e-6)
     with pytest.raises(ValueError, match="observations of size"):
         policy.step(h, jp.zeros((3, 5)))
+    # with a clip, observations far outside the training statistics saturate
+    assert policy.obs_clip == cfg.obs_clip is None
+    far, farther = state.obs.at[:, 0].set(1e3), state.obs.at[:, 0].set(1e4)
+    clipped = checkpoint.load_policy(full, obs_clip=5.0)
+    np.testing.assert_array_equal(clipped.step(h, far)[1], clipped.step(h, farther)[1])
+    assert not np.allclose(policy.step(h, far)[1], policy.step(h, farther)[1])
 
 
 def test_policy_driver_carries_the_hidden_state(smoke_runs):
