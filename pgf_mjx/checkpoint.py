@@ -32,7 +32,8 @@ PART_BYTES = 15 * 2**20
 RESUME = "resume"
 
 
-def _config_dict(cfg) -> dict[str, Any]:
+def config_dict(cfg) -> dict[str, Any]:
+    """`cfg` (a dataclass) as JSON-ready data (tuples as lists), as saved with checkpoints."""
     return {k: list(v) if isinstance(v, tuple) else v for k, v in dataclasses.asdict(cfg).items()}
 
 
@@ -49,7 +50,7 @@ def save_resume(run_dir: str | Path, ts, cfg, extra: dict | None = None) -> Path
     meta = {
         "update": int(ts.update), "stage": int(ts.stage), "env_steps": int(ts.env_steps),
         "parts": len(parts), "bytes": len(data), "sha256": hashlib.sha256(data).hexdigest(),
-        "config": _config_dict(cfg), **(extra or {}),
+        "config": config_dict(cfg), **(extra or {}),
     }
     (tmp / "meta.json").write_text(json.dumps(meta, indent=1))
     final = run_dir / RESUME
@@ -86,7 +87,7 @@ def load_resume(run_dir: str | Path, template, cfg) -> tuple[Any, dict]:
     data = b"".join(p.read_bytes() for p in parts)
     if hashlib.sha256(data).hexdigest() != meta["sha256"]:
         raise ValueError(f"checkpoint {folder} is corrupt (checksum mismatch); copy its parts again")
-    saved, now = meta["config"], _config_dict(cfg)
+    saved, now = meta["config"], config_dict(cfg)
     changed = {k: (saved.get(k), v) for k, v in now.items() if saved.get(k) != v and k not in RESUMABLE_CHANGES}
     stage = meta["stage"]
     if "stage_steps" in changed and saved["stage_steps"][:stage] == now["stage_steps"][:stage]:
@@ -117,7 +118,7 @@ def save_policy(path: str | Path, params, normalizer, cfg, obs_size: int, action
         "obs_size": obs_size, "hidden": cfg.hidden, "shared_trunk": cfg.shared_trunk,
         "normalize_observations": cfg.normalize_observations, "obs_clip": cfg.obs_clip,
         "action_scale": list(action_scale),
-        "config": _config_dict(cfg),
+        "config": config_dict(cfg),
     }
     tmp = path / ".policy.json.tmp"
     tmp.write_text(json.dumps(info, indent=1))
@@ -139,6 +140,13 @@ class Policy:
     action_scale: tuple[float, float]
     info: dict
     obs_clip: float | None = None  # normalised observations clipped to +-obs_clip, as in training
+
+    @property
+    def pgf_switches(self) -> dict[str, Any]:
+        """The PGF layer settings the policy was trained with (`PGFConfig` keys)."""
+        from pgf_mjx.mappo import PGF_SWITCHES
+
+        return {k: self.info["config"][k] for k in PGF_SWITCHES}
 
     def init(self, batch: int) -> Float[Array, "b hs"]:
         return self.nets.initial_hidden(batch)

@@ -130,6 +130,11 @@ class TrainConfig:
             raise ValueError(f"stage_steps must be >= 0, got {self.stage_steps}")
 
     @property
+    def pgf_switches(self) -> dict[str, Any]:
+        """The PGF layer settings that define the method (`PGFConfig` keys)."""
+        return {k: getattr(self, k) for k in PGF_SWITCHES}
+
+    @property
     def steps_per_update(self) -> int:
         return self.num_envs * self.unroll_length
 
@@ -137,6 +142,9 @@ class TrainConfig:
     def total_env_steps(self) -> int:
         return int(sum(self.stage_steps[self.first_stage :]))
 
+
+PGF_SWITCHES = ("guidance", "allocator", "suppression")
+"""TrainConfig fields passed to the PGF layer: a policy runs on the layer it was trained with."""
 
 PRESETS: dict[str, dict[str, Any]] = {
     # the full GPU run (one H100/H200): 4096 arenas x 3 pursuers, 32-step unrolls
@@ -196,8 +204,7 @@ def make_env(cfg: TrainConfig):
     from pgf_mjx.pgf import PGFEnv, make_pgf_config
 
     pgf_cfg = make_pgf_config(
-        auto_reset=True, guidance=cfg.guidance, allocator=cfg.allocator, suppression=cfg.suppression,
-        reward=dataclasses.replace(make_pgf_config().reward, gamma=cfg.discount),
+        auto_reset=True, **cfg.pgf_switches, reward=dataclasses.replace(make_pgf_config().reward, gamma=cfg.discount),
     )
     return PGFEnv(PursuitEnv(make_config()), pgf_cfg)
 
@@ -246,8 +253,7 @@ class Carry:
     env_state: Any  # batched env state (B, ...)
     hidden: Float[Array, "bn hs"]
     episode_return: Float[Array, " b"]  # team-mean return of the running episodes
-    episode_length: Float[Array, " b"]
-    segment_step: Int[Array, " b"]  # steps since the segment began (the same in every env)
+    episode_length: Float[Array, " b"]  # steps of the running episodes so far
     episode_start: Int[Array, " b"]  # segment step at which the running episode began
 
 
@@ -326,9 +332,10 @@ def rollout(env, nets: Networks, cfg: TrainConfig, params, normalizer, carry: Ca
             episode_return=jp.sum(jp.where(done, ret, 0.0)), episode_length=jp.sum(jp.where(done, length, 0.0)),
             **{k_: jp.mean(v) for k_, v in nxt.info.items()},
         )
+        # the next episode starts at this segment step + 1 = episode_start + length
         c = Carry(env_state=nxt, hidden=h, episode_return=jp.where(done, 0.0, ret),
-                  episode_length=jp.where(done, 0.0, length), segment_step=c.segment_step + 1,
-                  episode_start=jp.where(done, c.segment_step + 1, c.episode_start))
+                  episode_length=jp.where(done, 0.0, length),
+                  episode_start=jp.where(done, c.episode_start + length.astype(jp.int32), c.episode_start))
         return c, (out, stats)
 
     last, (data, stats) = jax.lax.scan(step, carry, jax.random.split(key, cfg.unroll_length))
@@ -533,7 +540,7 @@ class Trainer:
         es = jax.vmap(lambda k: self.env.reset(k, stage))(jax.random.split(key, b))
         zeros = jp.zeros((b,), jp.int32)
         return Carry(env_state=es, hidden=self.nets.initial_hidden(b * n), episode_return=jp.zeros((b,)),
-                     episode_length=jp.zeros((b,)), segment_step=zeros, episode_start=zeros)
+                     episode_length=jp.zeros((b,)), episode_start=zeros)
 
     def segment_key(self, segment: int) -> jax.Array:
         """The key of the episodes that start at checkpoint segment `segment`."""
@@ -790,7 +797,7 @@ def train(
         "sgd_steps_per_s": (steady_steps / cfg.steps_per_update) * sgd_per_update / steady_t if steady_t > 0 else None,
         "devices": trainer.mesh.devices.size, "platform": jax.devices()[0].platform,
         "device_kind": jax.devices()[0].device_kind, "parameters": n_params,
-        "stages": stage_summary(log.rows), "config": checkpoint._config_dict(cfg),
+        "stages": stage_summary(log.rows), "config": checkpoint.config_dict(cfg),
     }
     (run_dir / "summary.json").write_text(json.dumps(summary, indent=1))
     return summary

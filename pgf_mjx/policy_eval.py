@@ -68,8 +68,7 @@ def main(argv=None) -> None:
     from pgf_mjx import checkpoint, rule_eval
 
     policy = checkpoint.load_policy(args.policy, "trained" if args.obs_clip is None else args.obs_clip)
-    trained = policy.info["config"]
-    switches = {k: trained[k] for k in ("guidance", "allocator", "suppression")}
+    switches = policy.pgf_switches
     name = args.name or Path(args.policy).name
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -91,10 +90,7 @@ def main(argv=None) -> None:
         f"{name}, {args.episodes} episodes per size, R_fov 2.0 m, evader 1.3 m/s, T_max {args.steps} ({device}).",
         "", "| size | SR (95% CI) | mean / median steps | collision rate | clean capture |", "|---|---|---|---|---|",
     ]
-    for r in rows:
-        ms = "-" if r["mean_steps"] is None else f"{r['mean_steps']:.0f} / {r['median_steps']:.0f}"
-        lines.append(f"| {r['size']}x{r['size']} | {100 * r['sr']:.1f}% ({100 * r['sr_ci95'][0]:.0f}-{100 * r['sr_ci95'][1]:.0f}) "
-                     f"| {ms} | {100 * r['collision_rate']:.0f}% | {100 * r['clean_capture_rate']:.0f}% |")
+    lines += [rule_eval.table_cells(r) for r in rows]
     (out / f"{name}_table.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 

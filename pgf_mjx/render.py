@@ -388,9 +388,7 @@ def make_policy(env: Any, controller: str = "search", checkpoint: str | os.PathL
             policy = ckpt.load_policy(checkpoint)
         except FileNotFoundError as err:
             raise ValueError(str(err)) from err
-        trained = policy.info["config"]
-        pgf_env = pgf.PGFEnv(env, pgf.make_pgf_config(
-            guidance=trained["guidance"], allocator=trained["allocator"], suppression=trained["suppression"]))
+        pgf_env = pgf.PGFEnv(env, pgf.make_pgf_config(**policy.pgf_switches))
         driver = ckpt.PolicyDriver(pgf_env, policy)
         return driver, driver.act
     if controller == "search":

@@ -59,6 +59,13 @@ def summarise(captured, steps, collisions) -> dict:
     }
 
 
+def table_cells(r: dict) -> str:
+    """The Markdown cells of one `summarise` row (size, SR with CI, steps, collision, clean capture)."""
+    ms = "-" if r["mean_steps"] is None else f"{r['mean_steps']:.0f} / {r['median_steps']:.0f}"
+    return (f"| {r['size']}x{r['size']} | {100 * r['sr']:.1f}% ({100 * r['sr_ci95'][0]:.0f}-{100 * r['sr_ci95'][1]:.0f}) "
+            f"| {ms} | {100 * r['collision_rate']:.0f}% | {100 * r['clean_capture_rate']:.0f}% |")
+
+
 def make_envs(size: int, layouts: int, pgf_overrides: dict, env_overrides: dict | None = None):
     from pgf_mjx.config import arena_config
     from pgf_mjx.env import PursuitEnv
@@ -179,12 +186,7 @@ def main(argv=None) -> None:
             "|---|---|---|---|---|---|",
         ]
         for r in rows:
-            ms = "-" if r["mean_steps"] is None else f"{r['mean_steps']:.0f} / {r['median_steps']:.0f}"
-            lines.append(
-                f"| {r['size']}x{r['size']} | {100 * r['sr']:.1f}% ({100 * r['sr_ci95'][0]:.0f}-{100 * r['sr_ci95'][1]:.0f}) "
-                f"| {ms} | {100 * r['collision_rate']:.0f}% | {100 * r['clean_capture_rate']:.0f}% "
-                f"| {100 * r['paper_sr']:.0f}% / {r['paper_steps']} |"
-            )
+            lines.append(f"{table_cells(r)} {100 * r['paper_sr']:.0f}% / {r['paper_steps']} |")
         (out / "pid_table.md").write_text("\n".join(lines) + "\n")
         print("\n".join(lines))
 
