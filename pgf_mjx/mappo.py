@@ -153,6 +153,16 @@ PRESETS: dict[str, dict[str, Any]] = {
         stage_steps=(6_000_000, 6_000_000, 8_000_000, 10_000_000, 20_000_000),
         checkpoint_every=20, log_every=5,
     ),
+    # the learned methods of Table I (`METHODS`), one budget for all: the paper preset's PPO, 16-update
+    # segments (one T_max per arena, 2.1M env steps), one segment for each of stages 1-4 and four
+    # for stage 5: 128 updates, 16.8M env steps for every method whatever its success (the paper's
+    # 50M does not fit one session's GPU time for four methods); normalised observations clipped
+    # to +-5. Chosen before any evaluation
+    "table1": dict(
+        num_envs=4096, unroll_length=32, num_minibatches=4, num_epochs=4, entropy_cost=5e-3,
+        stage_steps=(2_000_000, 2_000_000, 2_000_000, 2_000_000, 8_000_000), obs_clip=5.0,
+        checkpoint_every=16, log_every=4,
+    ),
     # the embedded default: 16 arenas, one 512-step segment per stage
     "default": dict(num_envs=16, unroll_length=32, checkpoint_every=16, stage_steps=(8192,) * 5),
     # seconds on a CPU: the tiny env, for checking the machinery
@@ -160,6 +170,18 @@ PRESETS: dict[str, dict[str, Any]] = {
     "smoke": dict(env="fast", num_envs=8, unroll_length=8, num_minibatches=2, num_epochs=2, hidden=32,
                   learning_rate=3e-3, reward_scaling=1.0, stage_steps=(256, 256, 256, 256, 256), checkpoint_every=4),
 }
+
+
+METHODS: dict[str, dict[str, Any]] = {
+    "pgf_mappo": {},
+    "euclidean": dict(guidance="euclidean"),
+    "vanilla_mappo": dict(guidance="none"),
+    # RND's intrinsic reward (normalised to ~1 per step) x 0.005 = ~0.5 raw reward per step, the
+    # size of one newly observed cell's bonus
+    "mappo_rnd": dict(guidance="none", rnd_coef=0.005),
+}
+"""The learned methods of Table I as TrainConfig overrides (`train/mjx_train.py --method NAME`);
+everything else (network, PPO settings, budget, seed) is the preset's, the same for all."""
 
 
 def _parse(field: dataclasses.Field, text: str):
@@ -179,13 +201,16 @@ def _parse(field: dataclasses.Field, text: str):
     return text
 
 
-def make_train_config(preset: str = "default", overrides: dict[str, Any] | None = None, **kw: Any) -> TrainConfig:
-    """A preset with overrides (values may be strings from the command line, "a=1"-style).
-    Unknown presets or keys fail with the valid ones."""
+def make_train_config(preset: str = "default", overrides: dict[str, Any] | None = None, method: str | None = None,
+                      **kw: Any) -> TrainConfig:
+    """A preset, then a method's switches (`METHODS`), then overrides (values may be strings from
+    the command line, "a=1"-style). Unknown presets, methods or keys fail with the valid ones."""
     if preset not in PRESETS:
         raise ValueError(f"unknown preset {preset!r}; presets: {sorted(PRESETS)}")
+    if method is not None and method not in METHODS:
+        raise ValueError(f"unknown method {method!r}; methods: {sorted(METHODS)}")
     fields = {f.name: f for f in dataclasses.fields(TrainConfig)}
-    values = dict(PRESETS[preset])
+    values = {**PRESETS[preset], **(METHODS[method] if method else {})}
     for key, value in {**(overrides or {}), **kw}.items():
         if key not in fields:
             raise ValueError(f"unknown TrainConfig key {key!r}; valid keys: {sorted(fields)}")

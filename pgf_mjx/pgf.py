@@ -32,7 +32,8 @@ potential term of that step is 0, so a reachability flip never pays a 60 m jump.
 
 Guidance switches (`PGFConfig.guidance`): "astar" (PGF), "euclidean" (straight-line distance and
 direction, obstacles ignored; no distance fields are computed), "none" (Vanilla MAPPO: v_guide,
-D and the sub-goal slots are zero, no potential or alignment reward).
+D, phase and the sub-goal slots are zero; no potential, alignment or sub-goal-progress reward:
+the mission, safety and new-cell exploration terms remain).
 """
 
 from __future__ import annotations
@@ -319,6 +320,8 @@ class PGFEnv:
         exploring = h0.mode == hfsm.EXPLORATION
         same_goal = jp.all(layer.hfsm.subgoal == h0.subgoal, axis=-1) & ~done
         progress = jp.linalg.norm(old_xy - h0.subgoal, axis=-1) - jp.linalg.norm(new_xy - h0.subgoal, axis=-1)
+        if self.cfg.guidance == "none":  # Vanilla: no sub-goal reaches the learner, nor its progress reward
+            progress = jp.zeros_like(progress)
         stage = curriculum.stage(state.stage)
         named = reward.terms(
             stage, self.cfg.reward,

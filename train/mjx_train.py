@@ -3,6 +3,7 @@
     python train/mjx_train.py                       # embedded default: a few minutes on a CPU
     python train/mjx_train.py --preset paper        # the full run, on the GPU machine
     python train/mjx_train.py --preset paper --resume --time-limit 520   # continue a chunk
+    python train/mjx_train.py --preset table1 --method euclidean  # a Table I baseline (train/table1.sh)
     python train/mjx_train.py num_envs=64 learning_rate=1e-4 stage_steps=2e4,2e4,2e4,2e4,4e4
 
 KEY=VALUE overrides set `pgf_mjx.mappo.TrainConfig` fields (unknown keys are an error). The run
@@ -23,7 +24,9 @@ def main(argv=None) -> dict:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("overrides", nargs="*", metavar="KEY=VALUE", help="TrainConfig field overrides")
     p.add_argument("--preset", default="default", help="default (CPU, minutes), paper (GPU), smoke (tiny env)")
-    p.add_argument("--run-dir", default=None, help="output folder (default runs/<preset>)")
+    p.add_argument("--method", default=None,
+                   help="a learned method of Table I (pgf_mjx.mappo.METHODS: pgf_mappo, euclidean, vanilla_mappo, mappo_rnd)")
+    p.add_argument("--run-dir", default=None, help="output folder (default runs/<preset> or runs/<preset>_<method>)")
     p.add_argument("--resume", action="store_true", help="continue the run in --run-dir from its last checkpoint")
     p.add_argument("--time-limit", type=float, default=None,
                    help="seconds: stop at the last checkpoint boundary reachable in time (then --resume)")
@@ -42,10 +45,10 @@ def main(argv=None) -> dict:
         key, value = item.split("=", 1)
         overrides[key] = value
     try:
-        cfg = mappo.make_train_config(args.preset, overrides)
+        cfg = mappo.make_train_config(args.preset, overrides, method=args.method)
     except ValueError as e:
         p.error(str(e))
-    run_dir = args.run_dir or os.path.join("runs", args.preset)
+    run_dir = args.run_dir or os.path.join("runs", args.preset + (f"_{args.method}" if args.method else ""))
     summary = mappo.train(cfg, run_dir, resume=args.resume, time_limit=args.time_limit,
                             max_updates=args.max_updates)
     short = {k: summary[k] for k in ("finished", "updates", "env_steps", "stage", "wall_s", "env_steps_per_s", "sgd_steps_per_s")}

@@ -1,0 +1,323 @@
+"""Table I: every method on the same evaluation maps, spawns and keys.
+
+    python -m pgf_mjx.evaluate --methods all --sizes 10 15 20 --episodes 200 --out results/eval
+    python -m pgf_mjx.evaluate --methods pgf_mappo --policy pgf_mappo=runs/table1/pgf_mappo   # another checkpoint
+    python -m pgf_mjx.evaluate --methods all mine --policy mine=runs/mine   # an extra row
+
+Frozen before any evaluation: the evader and the settings of curriculum stage 5 (R_fov 2.0 m,
+evader 1.3 m/s), T_max 512; the starts of `rule_eval.starts` (10x10: the fixed training map with
+spawn configuration i mod 64; 15x15 / 20x20: evaluation layout i mod L, L = --layouts, from seeds
+`layout.EVAL_SEED_OFFSET + j`, disjoint from the training map) and the headings and evader keys of
+--seed, the same for every method. Learned policies act deterministically (tanh of the Gaussian
+mean) on the PGF layer they were trained with (their policy.json), "w/o Angle Suppression" is the
+PGF-MAPPO policy with the 45 deg sector suppression switched off at evaluation (not retrained).
+
+Policies are runtime data of one compiled rollout per (size, PGF switches): Vanilla MAPPO and
+MAPPO + RND share one, PGF-MAPPO another. Writes under --out: episodes.csv (one row per episode),
+table1.json, table1.md and timing.csv (compile and rollout seconds per method and size).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import dataclasses
+import hashlib
+import json
+import os
+import time
+from pathlib import Path
+from typing import Any
+
+PAPER = {  # Table I of the paper: (SR, mean capture steps) per size
+    "pid": {10: (1.00, 55), 15: (0.96, 164), 20: (0.42, 186)},
+    "vanilla_mappo": {10: (1.00, 62), 15: (0.60, 134), 20: (0.42, 144)},
+    "mappo_rnd": {10: (1.00, 44), 15: (0.56, 132), 20: (0.48, 255)},
+    "euclidean": {10: (1.00, 46), 15: (0.84, 170), 20: (0.48, 213)},
+    "pgf_mappo": {10: (1.00, 45), 15: (0.98, 157), 20: (0.54, 176)},
+}
+
+
+@dataclasses.dataclass(frozen=True)
+class Method:
+    label: str
+    checkpoint: str | None  # folder under --checkpoints (None: the rule-based PID controller)
+    switches: tuple[tuple[str, Any], ...] = ()  # PGF switches set at evaluation over the policy's own
+
+
+METHODS: dict[str, Method] = {  # Table I's rows, in the paper's order
+    "pid": Method("PID (Rule)", None),
+    "vanilla_mappo": Method("Vanilla MAPPO", "vanilla_mappo"),
+    "mappo_rnd": Method("MAPPO + RND", "mappo_rnd"),
+    "euclidean": Method("Euclidean Guidance", "euclidean"),
+    "no_suppression": Method("w/o Angle Suppression", "pgf_mappo", (("suppression", False),)),
+    "pgf_mappo": Method("PGF-MAPPO (Ours)", "pgf_mappo"),
+}
+
+
+def resolve(names: list[str], extra=()) -> list[str]:
+    """Method names ("all" expands to every method of `METHODS`; names in `extra` are extra policies
+    given by --policy), checked."""
+    out = []
+    for name in names:
+        if name == "all":
+            out += [m for m in METHODS if m not in out]
+        elif name not in METHODS and name not in extra:
+            raise ValueError(f"unknown method {name!r}; methods: all, {', '.join(METHODS)}")
+        elif name not in out:
+            out.append(name)
+    return out
+
+
+# -- policies as runtime data -------------------------------------------------------------------
+
+
+def policy_weights(policy) -> dict:
+    """The arrays of a `checkpoint.Policy` that differ between trained policies of one architecture
+    (parameters, observation statistics, clip), so one compiled rollout serves all of them."""
+    import jax.numpy as jp
+
+    d = policy.mean.shape[0]
+    mean, std = (policy.mean, policy.std) if policy.normalize else (jp.zeros((d,)), jp.ones((d,)))
+    clip = jp.inf if policy.obs_clip is None else float(policy.obs_clip)
+    return {"params": policy.params, "mean": mean, "std": std, "clip": jp.asarray(clip, jp.float32),
+            "scale": jp.asarray(policy.action_scale, jp.float32)}
+
+
+def policy_step(nets, w: dict, h, obs):
+    """`checkpoint.Policy.step` with the policy's arrays as arguments (same arithmetic)."""
+    import jax.numpy as jp
+    from brax.training.acme import running_statistics
+
+    x = running_statistics.normalize(obs, running_statistics.NestedMeanStd(mean=w["mean"], std=w["std"]))
+    x = jp.clip(x, -w["clip"], w["clip"])
+    h, logits, _ = nets.apply(w["params"], h, x)
+    return h, nets.dist.mode(logits) * w["scale"]
+
+
+def make_policy_rollout(pe, nets, n: int, steps: int):
+    """jit(weights, layout, pose, keys) -> the last state of `n` episodes of a recurrent policy
+    (finished episodes frozen, with their hidden state)."""
+    import jax
+    import jax.numpy as jp
+
+    from pgf_mjx import mappo, wrappers
+
+    a = pe.n_pursuers
+
+    def run(w, lay, pose, keys):
+        def body(carry, _):
+            s, h = carry
+            h2, action = policy_step(nets, w, h, mappo.batchify(s.obs))
+            nxt = wrappers.freeze_done(s, jax.vmap(pe.step)(s, mappo.unbatchify(action, a)))
+            h2 = jp.where(mappo.per_agent(s.done, a)[:, None], h, h2)
+            return (nxt, h2), None
+
+        s0 = jax.vmap(pe.reset_to)(lay, pose, keys)
+        (last, _), _ = jax.lax.scan(body, (s0, nets.initial_hidden(n * a)), None, steps)
+        return last
+
+    return jax.jit(run)
+
+
+def make_rule_rollout(pe, n: int, steps: int):
+    """The PID (Rule) controller on the same starts (weights unused)."""
+    import jax
+
+    from pgf_mjx import pid, wrappers
+
+    def run(w, lay, pose, keys):
+        def body(s, _):
+            return wrappers.freeze_done(s, jax.vmap(pe.step)(s, jax.vmap(lambda x: pid.pid_action(pe, x))(s))), None
+
+        last, _ = jax.lax.scan(body, jax.vmap(pe.reset_to)(lay, pose, keys), None, steps)
+        return last
+
+    return jax.jit(run)
+
+
+# -- the evaluation -----------------------------------------------------------------------------
+
+
+def starts_digest(lay, pose, keys) -> str:
+    """A short hash of the starts an episode batch ran from (layout indices, poses, evader keys)."""
+    import jax
+    import numpy as np
+
+    h = hashlib.sha256()
+    for x in (lay, pose, jax.random.key_data(keys) if jax.dtypes.issubdtype(keys.dtype, jax.dtypes.prng_key) else keys):  # noqa: E501
+        h.update(np.ascontiguousarray(np.asarray(x)).tobytes())
+    return h.hexdigest()[:16]
+
+
+class Evaluator:
+    """Runs methods on one size's starts, compiling one rollout per PGF switch setting."""
+
+    def __init__(self, size: int, episodes: int, layouts: int, steps: int, seed: int):
+        import jax
+
+        from pgf_mjx import rule_eval
+
+        self.size, self.episodes, self.layouts, self.steps, self.seed = size, episodes, layouts, steps, seed
+        self._envs: dict = {}
+        self._fns: dict = {}
+        probe = rule_eval.make_envs(size, layouts, {})
+        self.lay, self.pose = rule_eval.starts(probe, episodes, seed)
+        self.keys = jax.random.split(jax.random.PRNGKey(seed + 1), episodes)
+
+    def _fn(self, switches: dict, nets):
+        from pgf_mjx import rule_eval
+
+        key = (tuple(sorted(switches.items())), None if nets is None else (nets.obs_size, repr(nets.module)))
+        if key not in self._fns:
+            pe = rule_eval.make_envs(self.size, self.layouts, switches)
+            make = make_rule_rollout(pe, self.episodes, self.steps) if nets is None else \
+                make_policy_rollout(pe, nets, self.episodes, self.steps)
+            self._fns[key] = (pe, make, {})
+        return self._fns[key]
+
+    def run(self, switches: dict, policy=None) -> dict:
+        """Per-episode outcomes of `policy` (None: PID) with the PGF layer's `switches`."""
+        import jax
+        import numpy as np
+
+        pe, fn, compiled = self._fn(switches, None if policy is None else policy.nets)
+        if policy is not None and pe.observation_size != policy.mean.shape[0]:
+            raise ValueError(f"the policy takes {policy.mean.shape[0]} observations, the env gives {pe.observation_size}")
+        w = {} if policy is None else policy_weights(policy)
+        compile_s = 0.0
+        if "fn" not in compiled:
+            t0 = time.perf_counter()
+            compiled["fn"] = fn.lower(w, self.lay, self.pose, self.keys).compile()
+            compile_s = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        last = jax.block_until_ready(compiled["fn"](w, self.lay, self.pose, self.keys))
+        run_s = time.perf_counter() - t0
+        return {
+            "captured": np.asarray(last.env.terminated), "steps": np.asarray(last.env.metrics.steps),
+            "collisions": np.asarray(last.env.metrics.episode_collisions), "layout": np.asarray(self.lay),
+            "starts": starts_digest(self.lay, self.pose, self.keys), "compile_s": compile_s, "run_s": run_s,
+        }
+
+
+def method_setup(name: str, checkpoints: str, policies: dict[str, str]):
+    """(PGF switches, policy or None) of a method."""
+    from pgf_mjx import checkpoint
+
+    m = METHODS.get(name) or Method(name, name)  # an extra policy: its own switches
+    if m.checkpoint is None:
+        return {}, None
+    path = policies.get(name) or policies.get(m.checkpoint) or os.path.join(checkpoints, m.checkpoint)
+    policy = checkpoint.load_policy(path)
+    return {**policy.pgf_switches, **dict(m.switches)}, policy
+
+
+def evaluate(methods: list[str], sizes: list[int], episodes: int, layouts: int = 50, steps: int = 512,
+             seed: int = 0, checkpoints: str = "checkpoints", policies: dict[str, str] | None = None,
+             on_row=None) -> tuple[list[dict], list[dict]]:
+    """(Table I rows, per-episode records) of `methods` x `sizes`; `on_row(row, records)` after each."""
+    from pgf_mjx import rule_eval
+
+    policies = policies or {}
+    methods = resolve(methods, policies)
+    setups = {m: method_setup(m, checkpoints, policies) for m in methods}
+    rows, records = [], []
+    for size in sizes:
+        ev = Evaluator(size, episodes, layouts, steps, seed)
+        for m in methods:
+            switches, policy = setups[m]
+            res = ev.run(switches, policy)
+            row = {"method": m, "label": METHODS[m].label if m in METHODS else m, "size": size,
+                   **rule_eval.summarise(res["captured"], res["steps"], res["collisions"]),
+                   "paper_sr": PAPER.get(m, {}).get(size, (None, None))[0],
+                   "paper_steps": PAPER.get(m, {}).get(size, (None, None))[1],
+                   "switches": switches, "starts": res["starts"], "compile_s": res["compile_s"], "run_s": res["run_s"],
+                   "env_steps_per_s": episodes * steps / res["run_s"]}
+            recs = [{"method": m, "size": size, "episode": i, "layout": int(res["layout"][i]),
+                     "captured": bool(res["captured"][i]), "steps": int(res["steps"][i]),
+                     "collisions": int(res["collisions"][i])} for i in range(episodes)]
+            rows.append(row)
+            records += recs
+            if on_row is not None:
+                on_row(row, recs)
+    return rows, records
+
+
+def table_markdown(rows: list[dict], header: str) -> str:
+    from pgf_mjx import rule_eval
+
+    lines = [header, "", "| method | size | SR (95% CI) | mean / median steps | collision rate | clean capture | paper SR / steps |",
+             "|---|---|---|---|---|---|---|"]
+    for r in rows:
+        paper = "-" if r["paper_sr"] is None else f"{100 * r['paper_sr']:.0f}% / {r['paper_steps']}"
+        lines.append(f"| {r['label']} {rule_eval.table_cells(r)} {paper} |")
+    return "\n".join(lines) + "\n"
+
+
+def write(out: Path, meta: dict, rows: list[dict], records: list[dict]) -> None:
+    out.mkdir(parents=True, exist_ok=True)
+    with open(out / "episodes.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, ["method", "size", "episode", "layout", "captured", "steps", "collisions"])
+        w.writeheader()
+        w.writerows(records)
+    with open(out / "timing.csv", "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["method", "size", "episodes", "steps", "compile_s", "rollout_s", "env_steps_per_s"])
+        for r in rows:
+            w.writerow([r["method"], r["size"], r["episodes"], meta["args"]["steps"], f"{r['compile_s']:.2f}",
+                        f"{r['run_s']:.3f}", f"{r['env_steps_per_s']:.0f}"])
+    (out / "table1.json").write_text(json.dumps({**meta, "rows": rows}, indent=1))
+    header = (f"{meta['args']['episodes']} episodes per method and size, stage-5 settings (R_fov 2.0 m, evader 1.3 m/s), "
+              f"T_max {meta['args']['steps']}, {meta['args']['layouts']} evaluation layouts per dense size ({meta['device']}).")
+    (out / "table1.md").write_text(table_markdown(rows, header))
+
+
+def main(argv=None) -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--methods", nargs="+", default=["all"], help=f"all or any of: {', '.join(METHODS)}")
+    p.add_argument("--sizes", type=int, nargs="+", default=[10, 15, 20], choices=[10, 15, 20])
+    p.add_argument("--episodes", type=int, default=200)
+    p.add_argument("--layouts", type=int, default=50, help="evaluation layouts per dense size")
+    p.add_argument("--steps", type=int, default=512, help="T_max")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--checkpoints", default="checkpoints", help="folder holding one policy folder per learned method")
+    p.add_argument("--policy", action="append", default=[], metavar="NAME=DIR",
+                   help="use DIR as the policy of method (or checkpoint folder) NAME; another NAME adds a row "
+                        "(list it in --methods) for the policy in DIR on the switches it was trained with")
+    p.add_argument("--out", default="results/eval")
+    args = p.parse_args(argv)
+    policies = {}
+    for item in args.policy:
+        if "=" not in item:
+            p.error(f"--policy takes NAME=DIR, got {item!r}")
+        k, v = item.split("=", 1)
+        policies[k] = v
+    try:
+        methods = resolve(args.methods, policies)
+    except ValueError as e:
+        p.error(str(e))
+    os.environ["XLA_FLAGS"] = (os.environ.get("XLA_FLAGS", "") + " --xla_cpu_enable_concurrency_optimized_scheduler=false").strip()
+    import jax
+
+    device = f"{jax.devices()[0].platform}:{jax.devices()[0].device_kind}"
+    meta = {"device": device, "args": vars(args)}
+    out = Path(args.out)
+    rows, records = [], []
+
+    def on_row(row, recs):  # results are written as they come (a killed run keeps what it has)
+        rows.append(row)
+        records.extend(recs)
+        write(out, meta, rows, records)
+        print(json.dumps({k: row[k] for k in ("method", "size", "sr", "mean_steps", "collision_rate", "compile_s", "run_s")}),
+              flush=True)
+
+    t0 = time.perf_counter()
+    evaluate(methods, args.sizes, args.episodes, args.layouts, args.steps, args.seed, args.checkpoints, policies, on_row)
+    total = time.perf_counter() - t0
+    print(table_markdown(rows, f"{args.episodes} episodes per cell ({device})"))
+    print(f"total {total:.1f} s; compile {sum(r['compile_s'] for r in rows):.1f} s; "
+          f"rollouts {sum(r['run_s'] for r in rows):.1f} s")
+
+
+if __name__ == "__main__":
+    main()

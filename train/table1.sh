@@ -1,0 +1,17 @@
+#!/usr/bin/env bash
+# Train the learned methods of Table I with one budget (--preset table1: 16.8M env steps each, same
+# seed and PPO settings; the methods' switches are pgf_mjx.mappo.METHODS), one after another.
+#
+#   train/table1.sh RUN_ROOT [METHOD ...]     # default: pgf_mappo euclidean vanilla_mappo mappo_rnd
+#
+# Each method's run folder is RUN_ROOT/METHOD (policy.msgpack + policy.json, metrics.csv,
+# summary.json, resume/). Copy a policy to checkpoints/METHOD for `python -m pgf_mjx.evaluate`.
+set -euo pipefail
+root=${1:?usage: train/table1.sh RUN_ROOT [METHOD ...]}
+shift
+methods=("$@")
+[ ${#methods[@]} -gt 0 ] || methods=(pgf_mappo euclidean vanilla_mappo mappo_rnd)
+cd "$(dirname "$0")/.."
+for m in "${methods[@]}"; do
+  python3 train/mjx_train.py --preset table1 --method "$m" --run-dir "$root/$m"
+done
