@@ -150,8 +150,12 @@ def starts_digest(lay, pose, keys) -> str:
     return h.hexdigest()[:16]
 
 
+_COMPILED: dict = {}  # (size, layouts, episodes, steps, switches, network) -> (env, jitted rollout, compiled)
+
+
 class Evaluator:
-    """Runs methods on one size's starts, compiling one rollout per PGF switch setting."""
+    """Runs methods on one size's starts, compiling one rollout per PGF switch setting (kept for
+    the process: evaluations of the same shapes reuse it)."""
 
     def __init__(self, size: int, episodes: int, layouts: int, steps: int, seed: int):
         import jax
@@ -159,8 +163,6 @@ class Evaluator:
         from pgf_mjx import rule_eval
 
         self.size, self.episodes, self.layouts, self.steps, self.seed = size, episodes, layouts, steps, seed
-        self._envs: dict = {}
-        self._fns: dict = {}
         probe = rule_eval.make_envs(size, layouts, {})
         self.lay, self.pose = rule_eval.starts(probe, episodes, seed)
         self.keys = jax.random.split(jax.random.PRNGKey(seed + 1), episodes)
@@ -168,13 +170,14 @@ class Evaluator:
     def _fn(self, switches: dict, nets):
         from pgf_mjx import rule_eval
 
-        key = (tuple(sorted(switches.items())), None if nets is None else (nets.obs_size, repr(nets.module)))
-        if key not in self._fns:
+        key = (self.size, self.layouts, self.episodes, self.steps, tuple(sorted(switches.items())),
+               None if nets is None else (nets.obs_size, repr(nets.module)))
+        if key not in _COMPILED:
             pe = rule_eval.make_envs(self.size, self.layouts, switches)
             make = make_rule_rollout(pe, self.episodes, self.steps) if nets is None else \
                 make_policy_rollout(pe, nets, self.episodes, self.steps)
-            self._fns[key] = (pe, make, {})
-        return self._fns[key]
+            _COMPILED[key] = (pe, make, {})
+        return _COMPILED[key]
 
     def run(self, switches: dict, policy=None) -> dict:
         """Per-episode outcomes of `policy` (None: PID) with the PGF layer's `switches`."""
@@ -262,14 +265,59 @@ def write(out: Path, meta: dict, rows: list[dict], records: list[dict]) -> None:
         w.writerows(records)
     with open(out / "timing.csv", "w", newline="") as f:
         w = csv.writer(f)
-        w.writerow(["method", "size", "episodes", "steps", "compile_s", "rollout_s", "env_steps_per_s"])
+        w.writerow(["method", "size", "episodes", "compile_s", "rollout_s", "env_steps_per_s", "device"])
         for r in rows:
-            w.writerow([r["method"], r["size"], r["episodes"], meta["args"]["steps"], f"{r['compile_s']:.2f}",
-                        f"{r['run_s']:.3f}", f"{r['env_steps_per_s']:.0f}"])
+            w.writerow([r["method"], r["size"], r["episodes"], f"{r['compile_s']:.2f}", f"{r['run_s']:.3f}",
+                        f"{r['env_steps_per_s']:.0f}", meta["device"]])
     (out / "table1.json").write_text(json.dumps({**meta, "rows": rows}, indent=1))
     header = (f"{meta['args']['episodes']} episodes per method and size, stage-5 settings (R_fov 2.0 m, evader 1.3 m/s), "
               f"T_max {meta['args']['steps']}, {meta['args']['layouts']} evaluation layouts per dense size ({meta['device']}).")
     (out / "table1.md").write_text(table_markdown(rows, header))
+
+
+def merge(sources: list[str], out: Path) -> list[dict]:
+    """One Table I from several evaluation runs (folders written by `evaluate`, or rule_eval's
+    pid_table.json for the PID rows), rows in `METHODS` order within each size; each row keeps
+    the device and command it came from."""
+    rows, records, devices = [], [], []
+    for src in sources:
+        path = Path(src)
+        table = path / "table1.json" if path.is_dir() else path
+        if not table.exists():
+            raise FileNotFoundError(f"{table} not found: give evaluation folders (holding table1.json) or a pid_table.json")
+        data = json.loads(table.read_text())
+        devices.append(data["device"])
+        for r in data["rows"]:
+            if r["method"] == "PID (Rule)":  # a rule_eval table: same starts (rule_eval.starts), PID only
+                r = {**r, "method": "pid", "label": METHODS["pid"].label, "switches": {}, "starts": None,
+                     "compile_s": None, "run_s": r["rollout_s"], "env_steps_per_s": None}
+            rows.append({**r, "device": data["device"], "source": str(table)})
+        if path.is_dir() and (path / "episodes.csv").exists():
+            records += list(csv.DictReader(open(path / "episodes.csv")))
+    order = {m: i for i, m in enumerate(METHODS)}
+    rows.sort(key=lambda r: (r["size"], order.get(r["method"], len(order))))
+    seen = set()
+    for r in rows:
+        if (r["method"], r["size"]) in seen:
+            raise ValueError(f"{r['method']} on {r['size']}x{r['size']} appears in more than one source")
+        seen.add((r["method"], r["size"]))
+    out.mkdir(parents=True, exist_ok=True)
+    if records:
+        with open(out / "episodes.csv", "w", newline="") as f:
+            w = csv.DictWriter(f, list(records[0]))
+            w.writeheader()
+            w.writerows(records)
+    with open(out / "timing.csv", "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["method", "size", "episodes", "compile_s", "rollout_s", "env_steps_per_s", "device"])
+        for r in rows:
+            if r.get("env_steps_per_s"):
+                w.writerow([r["method"], r["size"], r["episodes"], f"{r['compile_s']:.2f}", f"{r['run_s']:.3f}",
+                            f"{r['env_steps_per_s']:.0f}", r["device"]])
+    (out / "table1.json").write_text(json.dumps({"device": sorted(set(devices)), "sources": sources, "rows": rows}, indent=1))
+    lines = table_markdown(rows, f"Merged from {', '.join(sources)}.").splitlines()
+    (out / "table1.md").write_text("\n".join(lines) + "\n")
+    return rows
 
 
 def main(argv=None) -> None:
@@ -285,7 +333,14 @@ def main(argv=None) -> None:
                    help="use DIR as the policy of method (or checkpoint folder) NAME; another NAME adds a row "
                         "(list it in --methods) for the policy in DIR on the switches it was trained with")
     p.add_argument("--out", default="results/eval")
+    p.add_argument("--merge", nargs="+", default=None, metavar="SOURCE",
+                   help="only merge earlier runs (folders, or rule_eval's pid_table.json) into one table under --out")
     args = p.parse_args(argv)
+    if args.merge:
+        rows = merge(args.merge, Path(args.out))
+        print((Path(args.out) / "table1.md").read_text())
+        print(f"{len(rows)} rows")
+        return
     policies = {}
     for item in args.policy:
         if "=" not in item:

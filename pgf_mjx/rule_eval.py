@@ -2,6 +2,7 @@
 comparison (PGF allocation, w/o Angle Suppression, Greedy, Random), no learning involved.
 
     python -m pgf_mjx.rule_eval --sizes 10 15 20 --episodes 200 --layouts 50 --coverage-episodes 64 --out results
+    python -m pgf_mjx.rule_eval --sizes --coverage-sizes 10 15 20 --coverage-episodes 64 --out results   # coverage only
 
 Episodes: on 15x15 and 20x20, episode i uses evaluation layout i mod L (L = --layouts, seeds
 `layout.EVAL_SEED_OFFSET + j`) and its precomputed spawn configuration (i div L); on 10x10 the
@@ -147,11 +148,11 @@ def coverage_config(method: str) -> dict:
 
 def main(argv=None) -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--sizes", type=int, nargs="+", default=[10, 15, 20], choices=[10, 15, 20])
+    p.add_argument("--sizes", type=int, nargs="*", default=[10, 15, 20], choices=[10, 15, 20])
     p.add_argument("--episodes", type=int, default=200)
     p.add_argument("--layouts", type=int, default=100, help="evaluation layouts per dense size")
     p.add_argument("--coverage-episodes", type=int, default=64, help="0 skips the coverage comparison")
-    p.add_argument("--coverage-size", type=int, default=20, choices=[10, 15, 20])
+    p.add_argument("--coverage-sizes", type=int, nargs="+", default=[20], choices=[10, 15, 20])
     p.add_argument("--coverage-layouts", type=int, default=16)
     p.add_argument("--coverage-methods", nargs="+", default=list(COVERAGE_METHODS), choices=COVERAGE_METHODS)
     p.add_argument("--steps", type=int, default=512)
@@ -191,46 +192,52 @@ def main(argv=None) -> None:
         print("\n".join(lines))
 
     if args.coverage_episodes > 0:
-        curves = {}
-        for method in args.coverage_methods:
-            pe = make_envs(args.coverage_size, args.coverage_layouts, {**coverage_config(method), "search_only": True},
-                           {"capture_radius": 0.0})
-            res = run(pe, method, args.coverage_episodes, args.seed, args.steps)
-            curves[method] = res["coverage"].mean(axis=0)
-            with open(out / f"coverage_{args.coverage_size}.csv", "w", newline="") as f:
-                w = csv.writer(f)
-                w.writerow(["step", *curves])
-                for t in range(args.steps):
-                    w.writerow([t + 1, *(f"{curves[m][t]:.4f}" for m in curves)])
-            print(f"coverage {method}: final {curves[method][-1]:.3f}", flush=True)
-        summary = {}
-        for m, c in curves.items():
-            hit = np.nonzero(c >= 0.8)[0]
-            summary[m] = {"steps_to_80": int(hit[0]) + 1 if hit.size else None, "final": float(c[-1]),
-                          "at_200": float(c[min(199, len(c) - 1)])}
-        (out / f"coverage_{args.coverage_size}.json").write_text(json.dumps({**meta, "summary": summary}, indent=1))
-        print(f"| method | steps to 80% (mean curve) | coverage at 200 | at {args.steps} |")
-        print("|---|---|---|---|")
-        for m, s in summary.items():
-            print(f"| {m} | {s['steps_to_80'] or 'never'} | {100 * s['at_200']:.1f}% | {100 * s['final']:.1f}% |")
-        try:
-            import matplotlib
+        for size in args.coverage_sizes:
+            coverage(size, args, out, meta)
 
-            matplotlib.use("Agg")
-            import matplotlib.pyplot as plt
 
-            fig, ax = plt.subplots(figsize=(5, 3.5))
-            for m, c in curves.items():
-                ax.plot(np.arange(1, len(c) + 1), 100 * c, label=m)
-            ax.axhline(80, color="grey", lw=0.8, ls="--")
-            ax.set_xlabel("step")
-            ax.set_ylabel("team coverage of free cells (%)")
-            ax.set_title(f"{args.coverage_size}x{args.coverage_size}, {args.coverage_episodes} episodes")
-            ax.legend()
-            fig.tight_layout()
-            fig.savefig(out / f"coverage_{args.coverage_size}.png", dpi=120)
-        except ImportError:  # pragma: no cover
-            pass
+def coverage(size: int, args, out: Path, meta: dict) -> None:
+    """The coverage comparison on one size: coverage_<size>.csv / .json / .png under `out`."""
+    import numpy as np
+
+    curves = {}
+    for method in args.coverage_methods:
+        pe = make_envs(size, args.coverage_layouts, {**coverage_config(method), "search_only": True},
+                       {"capture_radius": 0.0})
+        res = run(pe, method, args.coverage_episodes, args.seed, args.steps)
+        curves[method] = res["coverage"].mean(axis=0)
+        with open(out / f"coverage_{size}.csv", "w", newline="") as f:
+            w = csv.writer(f)
+            w.writerow(["step", *curves])
+            for t in range(args.steps):
+                w.writerow([t + 1, *(f"{curves[m][t]:.4f}" for m in curves)])
+        print(f"coverage {size}x{size} {method}: final {curves[method][-1]:.3f}", flush=True)
+    summary = {}
+    for m, c in curves.items():
+        hit = np.nonzero(c >= 0.8)[0]
+        summary[m] = {"steps_to_80": int(hit[0]) + 1 if hit.size else None, "final": float(c[-1]),
+                      "at_200": float(c[min(199, len(c) - 1)])}
+    (out / f"coverage_{size}.json").write_text(json.dumps({**meta, "size": size, "summary": summary}, indent=1))
+    print(f"| {size}x{size} method | steps to 80% (mean curve) | coverage at 200 | at {args.steps} |")
+    print("|---|---|---|---|")
+    for m, s in summary.items():
+        print(f"| {m} | {s['steps_to_80'] or 'never'} | {100 * s['at_200']:.1f}% | {100 * s['final']:.1f}% |")
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(5, 3.5))
+    for m, c in curves.items():
+        ax.plot(np.arange(1, len(c) + 1), 100 * c, label=m)
+    ax.axhline(80, color="grey", lw=0.8, ls="--")
+    ax.set_xlabel("step")
+    ax.set_ylabel("team coverage of free cells (%)")
+    ax.set_title(f"{size}x{size}, {args.coverage_episodes} episodes")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(out / f"coverage_{size}.png", dpi=120)
+    plt.close(fig)
 
 
 if __name__ == "__main__":

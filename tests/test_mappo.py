@@ -361,18 +361,6 @@ def test_one_update_on_the_pgf_env():
     assert all(moved)
 
 
-def test_committed_policy_loads_and_acts():
-    """checkpoints/pgf_mappo: the 53-dim PGF-MAPPO policy, actions inside the env's limits."""
-    from pathlib import Path
-
-    policy = checkpoint.load_policy(Path(__file__).resolve().parents[1] / "checkpoints" / "pgf_mappo")
-    assert policy.mean.shape == (53,) and policy.info["config"]["guidance"] == "astar"
-    obs = jax.random.normal(jax.random.PRNGKey(0), (6, 53))
-    h, action = jax.jit(policy.step)(policy.init(6), obs)
-    assert h.shape == (6, 512) and np.all(np.isfinite(np.asarray(action)))
-    assert np.all(np.abs(np.asarray(action)) <= np.array([0.6, 0.4]) + 1e-6)
-
-
 def test_curriculum_counts_only_episodes_that_can_end_in_the_segment():
     """Episodes count toward the capture rate only if they started >= T_max steps before the
     segment's end: FastEnv with T_max 24 in 32-step segments counts starts 0..8."""

@@ -1,0 +1,93 @@
+"""The Table I evaluator: every committed checkpoint, the runtime-data policy step, and one short
+evaluation (identical keys give identical results; every method runs from the same starts)."""
+
+from pathlib import Path
+
+import jax
+import numpy as np
+import pytest
+
+from pgf_mjx import checkpoint, evaluate
+
+ROOT = Path(__file__).resolve().parents[1]
+COMMITTED = sorted(p.parent.name for p in (ROOT / "checkpoints").glob("*/policy.json"))
+
+
+def test_every_learned_method_has_a_committed_checkpoint():
+    for name, m in evaluate.METHODS.items():
+        if m.checkpoint is not None:
+            assert m.checkpoint in COMMITTED, f"{name}: no checkpoints/{m.checkpoint}"
+
+
+@pytest.mark.parametrize("name", COMMITTED)
+def test_committed_checkpoint_loads_and_its_runtime_step_equals_policy_step(name):
+    """Each committed policy loads, trained on the switches its method says, and the evaluator's
+    `policy_step` (policy arrays as arguments) gives Policy.step's hidden states and actions."""
+    policy = checkpoint.load_policy(ROOT / "checkpoints" / name)
+    assert policy.mean.shape == (53,)
+    methods = [m for m, spec in evaluate.METHODS.items() if spec.checkpoint == name and not spec.switches]
+    for m in methods:  # the policy's training switches are the method's (pgf_mjx.mappo.METHODS)
+        from pgf_mjx import mappo
+
+        want = mappo.make_train_config("table1", method=m).pgf_switches if m in mappo.METHODS else None
+        if want is not None:
+            assert policy.pgf_switches == want, (m, policy.pgf_switches)
+    obs = 3.0 * jax.random.normal(jax.random.PRNGKey(1), (6, 53))
+    h0 = 0.1 * jax.random.normal(jax.random.PRNGKey(2), (6, policy.nets.hidden_size))
+    h_ref, a_ref = jax.jit(policy.step)(h0, obs)
+    h, a = jax.jit(lambda w, h, o: evaluate.policy_step(policy.nets, w, h, o))(evaluate.policy_weights(policy), h0, obs)
+    np.testing.assert_allclose(np.asarray(h), np.asarray(h_ref), rtol=1e-5, atol=1e-6)
+    np.testing.assert_allclose(np.asarray(a), np.asarray(a_ref), rtol=1e-5, atol=1e-6)
+    assert np.all(np.abs(np.asarray(a)) <= np.array([0.6, 0.4]) + 1e-6)
+
+
+def test_unknown_method_is_an_error_listing_the_methods():
+    with pytest.raises(ValueError, match="methods: all, pid"):
+        evaluate.resolve(["pgf"])
+    assert evaluate.resolve(["all", "pid"]) == list(evaluate.METHODS)
+
+
+def test_evaluation_is_deterministic_and_shares_starts():
+    """PGF-MAPPO and the same checkpoint as an extra row: one compiled rollout, the same starts and
+    keys, so identical outcomes; a second evaluation with the same seed repeats them exactly."""
+    kw = dict(sizes=[10], episodes=3, layouts=4, steps=24, seed=3,
+              policies={"again": str(ROOT / "checkpoints" / "pgf_mappo")})
+    rows, records = evaluate.evaluate(["pgf_mappo", "again"], **kw)
+    assert [r["method"] for r in rows] == ["pgf_mappo", "again"]
+    assert rows[0]["starts"] == rows[1]["starts"]
+    assert rows[1]["compile_s"] == 0.0  # the second policy reused the compiled rollout
+    a = [(r["captured"], r["steps"], r["collisions"]) for r in records if r["method"] == "pgf_mappo"]
+    b = [(r["captured"], r["steps"], r["collisions"]) for r in records if r["method"] == "again"]
+    assert a == b and len(a) == 3
+    assert all(0 < s <= 24 for _, s, _ in a)  # the episodes ran (frozen once done)
+    rows2, records2 = evaluate.evaluate(["pgf_mappo"], **kw)
+    assert [r for r in records2] == [r for r in records if r["method"] == "pgf_mappo"]
+    assert rows2[0]["starts"] == rows[0]["starts"]
+    other = evaluate.Evaluator(10, 3, 4, 24, seed=4)
+    assert evaluate.starts_digest(other.lay, other.pose, other.keys) != rows[0]["starts"]
+
+
+def test_merge_orders_rows_keeps_sources_and_refuses_duplicates(tmp_path):
+    import json
+
+    from pgf_mjx import rule_eval
+
+    def row(method, size, k):
+        return {"method": method, "label": method, "size": size, **rule_eval.summarise([True] * k + [False] * (4 - k),
+                [10] * 4, [0] * 4), "paper_sr": None, "paper_steps": None, "compile_s": 1.0, "run_s": 2.0,
+                "env_steps_per_s": 100.0}
+
+    a, b = tmp_path / "a", tmp_path / "b"
+    a.mkdir(), b.mkdir()
+    (a / "table1.json").write_text(json.dumps({"device": "cpu:cpu", "rows": [row("pgf_mappo", 15, 3), row("euclidean", 10, 4)]}))
+    (b / "table1.json").write_text(json.dumps({"device": "gpu:H100", "rows": [row("vanilla_mappo", 10, 1)]}))
+    pid = tmp_path / "pid_table.json"
+    pid.write_text(json.dumps({"device": "gpu:H100", "rows": [{**row("PID (Rule)", 10, 2), "rollout_s": 5.0}]}))
+    rows = evaluate.merge([str(a), str(b), str(pid)], tmp_path / "out")
+    assert [(r["method"], r["size"]) for r in rows] == [("pid", 10), ("vanilla_mappo", 10), ("euclidean", 10), ("pgf_mappo", 15)]
+    assert [r["sr"] for r in rows] == [0.5, 0.25, 1.0, 0.75]
+    assert rows[0]["device"] == "gpu:H100" and rows[2]["device"] == "cpu:cpu"
+    md = (tmp_path / "out" / "table1.md").read_text()
+    assert md.index("PID (Rule)") < md.index("vanilla_mappo") < md.index("euclidean")
+    with pytest.raises(ValueError, match="more than one source"):
+        evaluate.merge([str(a), str(a)], tmp_path / "out2")
