@@ -194,6 +194,7 @@ def main(argv=None) -> None:
     if args.coverage_episodes > 0:
         for size in args.coverage_sizes:
             coverage(size, args, out, meta)
+        print(coverage_figure(out))
 
 
 def coverage(size: int, args, out: Path, meta: dict) -> None:
@@ -238,6 +239,35 @@ def coverage(size: int, args, out: Path, meta: dict) -> None:
     fig.tight_layout()
     fig.savefig(out / f"coverage_{size}.png", dpi=120)
     plt.close(fig)
+
+
+def coverage_figure(folder: Path, sizes=(10, 15, 20)) -> Path:
+    """coverage.png: the coverage_<size>.csv curves of `folder` side by side."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    sizes = [s for s in sizes if (folder / f"coverage_{s}.csv").exists()]
+    if not sizes:
+        raise FileNotFoundError(f"no coverage_<size>.csv in {folder}: run `python -m pgf_mjx.rule_eval --coverage-sizes ...` first")
+    fig, axes = plt.subplots(1, len(sizes), figsize=(4.2 * len(sizes), 3.4), squeeze=False)
+    for ax, size in zip(axes[0], sizes):
+        with open(folder / f"coverage_{size}.csv") as f:
+            rows = list(csv.reader(f))
+        names, data = rows[0][1:], np.array(rows[1:], float)
+        for i, m in enumerate(names):
+            ax.plot(data[:, 0], 100 * data[:, i + 1], label=m)
+        ax.axhline(80, color="grey", lw=0.8, ls="--")
+        ax.set_title(f"{size}x{size}")
+        ax.set_xlabel("step")
+    axes[0][0].set_ylabel("team coverage of free cells (%)")
+    axes[0][0].legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(folder / "coverage.png", dpi=110)
+    plt.close(fig)
+    return folder / "coverage.png"
 
 
 if __name__ == "__main__":
