@@ -82,10 +82,12 @@ def plot(folder: Path) -> Path:
         width = 0.8 / max(1, len(methods))
         for i, m in enumerate(methods):
             vals = [next((float(r[key]) for r in rows if r["method"] == m and int(r["size"]) == s), 0.0) for s in sizes]
-            ax.bar([j + i * width for j in range(len(sizes))], vals, width, label=METHODS[m].label)
+            ax.bar([j + i * width for j in range(len(sizes))], vals, width, label=METHODS[m].label,
+                   color=f"C{list(METHODS).index(m)}")  # one colour per method in both panels
         ax.set_xticks([j + 0.4 - width / 2 for j in range(len(sizes))], [f"{s}x{s}" for s in sizes])
         ax.set_title(title, fontsize=10)
-    axes[0].legend(fontsize=7)
+    for ax in axes:
+        ax.legend(fontsize=7)
     fig.tight_layout()
     out = folder / "compute_time.png"
     fig.savefig(out, dpi=120)
