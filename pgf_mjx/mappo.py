@@ -156,7 +156,7 @@ PRESETS: dict[str, dict[str, Any]] = {
     # the learned methods of Table I (`METHODS`), one budget for all: the paper preset's PPO, 16-update
     # segments (one T_max per arena, 2.1M env steps), one segment for each of stages 1-4 and four
     # for stage 5: 128 updates, 16.8M env steps for every method whatever its success (the paper's
-    # 50M does not fit one session's GPU time for four methods); normalised observations clipped
+    # 50M did not fit our GPU time for four methods); normalised observations clipped
     # to +-5. Chosen before any evaluation
     "table1": dict(
         num_envs=4096, unroll_length=32, num_minibatches=4, num_epochs=4, entropy_cost=5e-3,
