@@ -257,18 +257,25 @@ def table_markdown(rows: list[dict], header: str) -> str:
     return "\n".join(lines) + "\n"
 
 
+def write_timing(path: Path, rows: list[dict]) -> None:
+    """timing.csv: compile and rollout seconds of the rows that were timed (rule_eval's PID rows
+    merged in carry no timing), each with its device."""
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["method", "size", "episodes", "compile_s", "rollout_s", "env_steps_per_s", "device"])
+        for r in rows:
+            if r.get("env_steps_per_s"):
+                w.writerow([r["method"], r["size"], r["episodes"], f"{r['compile_s']:.2f}", f"{r['run_s']:.3f}",
+                            f"{r['env_steps_per_s']:.0f}", r["device"]])
+
+
 def write(out: Path, meta: dict, rows: list[dict], records: list[dict]) -> None:
     out.mkdir(parents=True, exist_ok=True)
     with open(out / "episodes.csv", "w", newline="") as f:
         w = csv.DictWriter(f, ["method", "size", "episode", "layout", "captured", "steps", "collisions"])
         w.writeheader()
         w.writerows(records)
-    with open(out / "timing.csv", "w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(["method", "size", "episodes", "compile_s", "rollout_s", "env_steps_per_s", "device"])
-        for r in rows:
-            w.writerow([r["method"], r["size"], r["episodes"], f"{r['compile_s']:.2f}", f"{r['run_s']:.3f}",
-                        f"{r['env_steps_per_s']:.0f}", meta["device"]])
+    write_timing(out / "timing.csv", [{**r, "device": meta["device"]} for r in rows])
     (out / "table1.json").write_text(json.dumps({**meta, "rows": rows}, indent=1))
     header = (f"{meta['args']['episodes']} episodes per method and size, stage-5 settings (R_fov 2.0 m, evader 1.3 m/s), "
               f"T_max {meta['args']['steps']}, {meta['args']['layouts']} evaluation layouts per dense size ({meta['device']}).")
@@ -307,16 +314,9 @@ def merge(sources: list[str], out: Path) -> list[dict]:
             w = csv.DictWriter(f, list(records[0]))
             w.writeheader()
             w.writerows(records)
-    with open(out / "timing.csv", "w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(["method", "size", "episodes", "compile_s", "rollout_s", "env_steps_per_s", "device"])
-        for r in rows:
-            if r.get("env_steps_per_s"):
-                w.writerow([r["method"], r["size"], r["episodes"], f"{r['compile_s']:.2f}", f"{r['run_s']:.3f}",
-                            f"{r['env_steps_per_s']:.0f}", r["device"]])
+    write_timing(out / "timing.csv", rows)
     (out / "table1.json").write_text(json.dumps({"device": sorted(set(devices)), "sources": sources, "rows": rows}, indent=1))
-    lines = table_markdown(rows, f"Merged from {', '.join(sources)}.").splitlines()
-    (out / "table1.md").write_text("\n".join(lines) + "\n")
+    (out / "table1.md").write_text(table_markdown(rows, f"Merged from {', '.join(sources)}."))
     return rows
 
 
