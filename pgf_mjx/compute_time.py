@@ -74,9 +74,9 @@ def plot(folder: Path) -> Path:
     if not lat and not thr:
         raise FileNotFoundError(f"neither latency_cpu.csv nor timing.csv in {folder}")
     fig, axes = plt.subplots(1, 2, figsize=(10, 3.8))
-    devices = ", ".join(sorted({r["device"] for r in thr})) if thr else ""
+    devices = ", ".join(sorted({r["device"].split(":", 1)[-1] for r in thr})) if thr else ""
     for ax, rows, key, title in ((axes[0], lat, "mean_ms", "single-env latency per step, CPU (ms)"),
-                                 (axes[1], thr, "env_steps_per_s", f"batched evaluation, 200 arenas (env-steps/s; {devices})")):
+                                 (axes[1], thr, "env_steps_per_s", f"batched evaluation, 200 arenas, env-steps/s\n{devices}")):
         methods = [m for m in METHODS if any(r["method"] == m for r in rows)]
         sizes = sorted({int(r["size"]) for r in rows})
         width = 0.8 / max(1, len(methods))
