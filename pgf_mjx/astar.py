@@ -31,10 +31,17 @@ Why this scheme (2-core CPU, 64 grids, distances to a random free goal): on the 
 Gauss-Seidel directional sweeps (Hillis-Steele min-plus scans along rows, columns and diagonals)
 need 5-10 rounds of 8 sweeps x 7 doubling levels, ~560 sequential whole-grid ops (218 ms);
 shortcut relaxation needs at most 28 steps (20 on average; ~80 ms). It also has the fewest
-sequential kernels (one launch and one pass over memory per step), which is what bounds a GPU
-(not measured there yet). Open 80x80: 16 steps (47 ms); the 10x10 training
-map at 40x40: 14 steps (18 ms); 0-40% random cell noise: up to 98 steps (250 ms). Under `vmap`
-the loop runs until the slowest grid of the batch has converged.
+sequential kernels (one launch and one pass over memory per step), which is what bounds a GPU.
+Open 80x80: 16 steps (47 ms); the 10x10 training map at 40x40: 14 steps (18 ms); 0-40% random
+cell noise: up to 98 steps (250 ms) (all with the "runs" kernel below). Under `vmap` the loop runs
+until the slowest grid of the batch has converged.
+
+Kernel (`KERNELS`, same fields bit for bit): "bits" packs the 32 jump permissions of every cell
+(is the straight run into it at least n moves long) into one uint32 before the loop, so a step
+reads the field at the 32 offsets and one word per cell; "runs" reads the four int8 run-length
+maps at the jump offsets and compares inside the loop. On 12,288 grids of the 20x20 eval layouts
+(4096 envs x 3 agents; `python -m pgf_mjx.breakdown --fields 12288`): H100 54 vs 72 ms per batch
+of fields; 2-core CPU, 64 grids: 45 vs 58 ms.
 
 Memory per grid in the loop: the int32 field and its padded copy, and 4 int8 run-length maps
 padded by 8 cells: about 4 H W + 8 (H + 16)(W + 16) bytes (~100 kB at 80x80).
@@ -113,14 +120,24 @@ def _run_length(ok: Bool[Array, "h w"], di: int, dj: int) -> Int[Array, "h w"]:
     return run
 
 
+KERNELS = ("bits", "runs")
+"""Relaxation kernels of `distance_field` (same results, bit for bit): "bits" packs the 32 jump
+permissions of every cell into one uint32 computed before the loop, so a step reads the field at
+32 offsets and one word per cell; "runs" reads the 4 int8 run-length maps at the jump offsets
+and compares (the earlier kernel, kept for A/B timing: `PGFConfig(field_kernel="runs")`)."""
+
+
 def _solve(
-    blocked: Bool[Array, "h w"], goal_cell: Int[Array, "2"], res: float, active: Bool[Array, ""] | None = None
+    blocked: Bool[Array, "h w"], goal_cell: Int[Array, "2"], res: float, active: Bool[Array, ""] | None = None,
+    kernel: str = "bits",
 ) -> tuple[Float[Array, "h w"], Int[Array, ""]]:
     """`distance_field` and the number of relaxation steps it ran (the last check found no change).
 
     With `active` False the loop runs no step (the result is then only the goal cell at 0, to be
     discarded by the caller): under `vmap` the while loop runs as long as its slowest element, so
     grids that need no new field cost nothing when no grid of the batch needs one."""
+    if kernel not in KERNELS:
+        raise ValueError(f"kernel must be one of {KERNELS}, got {kernel!r}")
     h, w = blocked.shape
     straight, diagonal = _pell_units(h * w)
     free = ~blocked
@@ -136,41 +153,67 @@ def _solve(
         """x[..., c + (oi, oj)] for every cell c of the grid, x padded by p."""
         return x[..., p + oi : p + oi + h, p + oj : p + oj + w]
 
-    def relax(_, carry):
-        d, runs = carry
-        dp = jp.pad(d, p, constant_values=_BIG)
-        new = d
-        for line, (di, dj) in enumerate(_LINES):
-            unit = diagonal if di and dj else straight
-            for k in range(_N_JUMPS):
-                n = 1 << k
-                # n moves along +u from c - n u end at c; along -u from c + n u they are the
-                # +u moves ending at c + n u (moves are symmetric)
-                fwd = jp.where(at(runs[line], 0, 0) >= n, n * unit, _BIG)
-                bwd = jp.where(at(runs[line], n * di, n * dj) >= n, n * unit, _BIG)
-                new = jp.minimum(new, at(dp, -n * di, -n * dj) + fwd)
-                new = jp.minimum(new, at(dp, n * di, n * dj) + bwd)
-        # The no-op clamp makes `runs` loop-variant: otherwise XLA's loop-invariant code motion
-        # hoists the 32 jump masks out of the loop as int32 arrays, 32x the memory of the field.
-        return new, jp.minimum(runs, p)
+    # the 32 jumps into each cell c: (offset of the source cell, cost, permission at c)
+    # n moves along +u from c - n u end at c; along -u from c + n u they are the +u moves ending
+    # at c + n u (moves are symmetric)
+    jumps = []
+    for line, (di, dj) in enumerate(_LINES):
+        unit = diagonal if di and dj else straight
+        for k in range(_N_JUMPS):
+            n = 1 << k
+            jumps.append((-n * di, -n * dj, n * unit, lambda r, line=line, n=n: at(r[line], 0, 0) >= n))
+            jumps.append((n * di, n * dj, n * unit, lambda r, line=line, n=n, di=di, dj=dj: at(r[line], n * di, n * dj) >= n))
+
+    if kernel == "bits":
+        assert len(jumps) <= 32, "the bits kernel packs at most 32 jumps into a uint32"
+        perm = jp.zeros((h, w), jp.uint32)
+        for b, (_, _, _, allowed) in enumerate(jumps):
+            perm = perm | (allowed(runs).astype(jp.uint32) << b)
+
+        def relax(_, carry):
+            d, perm = carry
+            dp = jp.pad(d, p, constant_values=_BIG)
+            new = d
+            for b, (oi, oj, cost, _) in enumerate(jumps):
+                new = jp.minimum(new, jp.where(((perm >> b) & 1) != 0, at(dp, oi, oj) + cost, _BIG))
+            # Loop-variant on purpose (d is never negative, XLA cannot know it): otherwise XLA's
+            # loop-invariant code motion hoists the 32 permission masks out of the loop, 32
+            # arrays read on every step instead of one word.
+            return new, jp.where(new[0, 0] < 0, jp.uint32(0), perm)
+
+        carried = perm
+    else:
+
+        def relax(_, carry):
+            d, runs = carry
+            dp = jp.pad(d, p, constant_values=_BIG)
+            new = d
+            for oi, oj, cost, allowed in jumps:
+                new = jp.minimum(new, at(dp, oi, oj) + jp.where(allowed(runs), cost, _BIG))
+            # The no-op clamp makes `runs` loop-variant (see above; hoisted, the 32 jump masks
+            # would be int32 arrays, 32x the memory of the field).
+            return new, jp.minimum(runs, p)
+
+        carried = runs
 
     def check(carry):
-        d, runs, _, n_steps = carry
-        new, runs = jax.lax.fori_loop(0, _CHECK_EVERY, relax, (d, runs))
-        return new, runs, jp.any(new < d), n_steps + _CHECK_EVERY
+        d, extra, _, n_steps = carry
+        new, extra = jax.lax.fori_loop(0, _CHECK_EVERY, relax, (d, extra))
+        return new, extra, jp.any(new < d), n_steps + _CHECK_EVERY
 
     def not_done(carry):
         _, _, changed, n_steps = carry
         return changed & (n_steps < h * w)
 
-    init = (d0, runs, jp.array(True) if active is None else jp.asarray(active, bool), jp.array(0))
+    init = (d0, carried, jp.array(True) if active is None else jp.asarray(active, bool), jp.array(0))
     d, _, _, n_steps = jax.lax.while_loop(not_done, check, init)
     metres = d.astype(jp.float32) * (res / straight)
     return jp.where(d >= _BIG, UNREACHABLE, metres).astype(jp.float32), n_steps
 
 
 def distance_field(
-    blocked: Bool[Array, "h w"], goal_cell: Int[Array, "2"], res: float, active: Bool[Array, ""] | None = None
+    blocked: Bool[Array, "h w"], goal_cell: Int[Array, "2"], res: float, active: Bool[Array, ""] | None = None,
+    kernel: str = "bits",
 ) -> Float[Array, "h w"]:
     """Exact shortest 8-connected path length (m) from every cell to `goal_cell`.
 
@@ -180,12 +223,13 @@ def distance_field(
       res: cell size in metres.
       active: optional traced flag; False skips the relaxation (see `_solve`): the result is then
         meaningless and the caller keeps its cached field (`jp.where(active, new, cached)`).
+      kernel: one of `KERNELS` (same result; a speed choice).
     Returns:
       (H, W) float32 distances; `UNREACHABLE` for blocked cells and cells with no path. If the goal
       cell is blocked (or outside the grid) every cell is `UNREACHABLE`: the caller should pick a
       free goal cell (the frontier allocator's sub-goals are free cells).
     """
-    return _solve(blocked, goal_cell, res, active)[0]
+    return _solve(blocked, goal_cell, res, active, kernel)[0]
 
 
 def path_length(field: Float[Array, "h w"], cell: Int[Array, "... 2"]) -> Float[Array, "..."]:

@@ -154,6 +154,22 @@ def bench_single(arenas, steps: int, repeats: int, n_layouts: int, pgf: bool = T
     return rows
 
 
+def _parse_overrides(items: list[str]) -> dict:
+    """--pgf KEY=VALUE pairs as PGFConfig overrides (values read as Python literals, else strings)."""
+    import ast
+
+    overrides = {}
+    for item in items:
+        if "=" not in item:
+            raise SystemExit(f"--pgf takes KEY=VALUE pairs, got {item!r}")
+        key, value = item.split("=", 1)
+        try:
+            overrides[key] = ast.literal_eval(value)
+        except (ValueError, SyntaxError):
+            overrides[key] = value
+    return overrides
+
+
 def main(argv=None) -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--arenas", type=int, nargs="+", default=[10, 15, 20], choices=[10, 15, 20])
@@ -169,19 +185,9 @@ def main(argv=None) -> None:
     p.add_argument("--out", type=Path, default=None, help="write the results as JSON here")
     args = p.parse_args(argv)
     os.environ.setdefault("XLA_FLAGS", "--xla_cpu_enable_concurrency_optimized_scheduler=false")
-    import ast
-
     import jax
 
-    overrides = {}
-    for item in args.pgf:
-        if "=" not in item:
-            raise SystemExit(f"--pgf takes KEY=VALUE pairs, got {item!r}")
-        key, value = item.split("=", 1)
-        try:
-            overrides[key] = ast.literal_eval(value)
-        except (ValueError, SyntaxError):
-            overrides[key] = value
+    overrides = _parse_overrides(args.pgf)
     device = jax.devices()[0]
     info = dict(device=str(device), device_kind=getattr(device, "device_kind", ""), jax=jax.__version__,
                 host=platform.node(), steps=args.steps, pgf_overrides=overrides)

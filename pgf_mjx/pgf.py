@@ -66,6 +66,7 @@ class PGFConfig:
     fused: bool = True  # teammates share one map (the paper's central allocator implies it)
     inflate: int = 0  # occupied cells grown by this many cells (8-neighbourhood) for planning (1 walled robots in: 25% unreachable on 20x20)
     replan_every: int = 3  # k: steps between distance-field refreshes
+    field_kernel: str = "bits"  # astar.KERNELS: the distance field's relaxation kernel (same fields; speed only)
     # True: every env replans on the same steps (global tick % k == 0, carried through auto-resets)
     # and the planning goal is latched between them, so under vmap the A* loop runs on one step
     # in k and costs nothing on the others; False: each agent replans k steps after its last plan
@@ -109,6 +110,8 @@ class PGFConfig:
             raise ValueError(f"res must be > 0 (m), got {self.res}")
         if self.tick_allocation and not self.sync_replan:
             raise ValueError("tick_allocation needs sync_replan=True (the ticks are the synchronized replans)")
+        if self.field_kernel not in astar.KERNELS:
+            raise ValueError(f"field_kernel must be one of {astar.KERNELS}, got {self.field_kernel!r}")
         if self.inflate < 0:
             raise ValueError(f"inflate must be >= 0 cells, got {self.inflate}")
         if self.replan_every < 1:
@@ -497,7 +500,7 @@ class PGFEnv:
             need = moved | (layer.plan_age + 1 >= cfg.replan_every) | ~layer.planned
         plan_goal = jp.where(need[:, None], goal, layer.plan_goal)
         blocked = self._blocked(layer, xy, plan_goal)
-        new = jax.vmap(lambda b, c, a: astar.distance_field(b, c, cfg.res, a))(blocked, goal_cell, need)
+        new = jax.vmap(lambda b, c, a: astar.distance_field(b, c, cfg.res, a, cfg.field_kernel))(blocked, goal_cell, need)
         field = jp.where(need[:, None, None], new, layer.field)
         planned = layer.planned | need
         # the path is read off the cached field each step, from where the agent is now

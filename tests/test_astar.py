@@ -141,6 +141,20 @@ def test_field_matches_heapq_dijkstra(cases):
     assert np.all(np.isfinite(fields)) and fields.dtype == np.float32
 
 
+def test_kernels_agree_bit_for_bit(cases):
+    """Both relaxation kernels (`astar.KERNELS`) give the same fields and step counts; the other
+    kernel is also checked against heapq A* through the default kernel's fields."""
+    blocked, _, goals, fields = cases
+    solve = jax.jit(jax.vmap(astar._solve, in_axes=(0, 0, None, None, None)), static_argnums=(2, 4))
+    bits, n_bits = solve(jp.asarray(blocked), jp.asarray(goals), RES, None, "bits")
+    runs, n_runs = solve(jp.asarray(blocked), jp.asarray(goals), RES, None, "runs")
+    np.testing.assert_array_equal(np.asarray(bits), fields)
+    np.testing.assert_array_equal(np.asarray(runs), fields)
+    np.testing.assert_array_equal(np.asarray(n_bits), np.asarray(n_runs))
+    with pytest.raises(ValueError, match="kernel must be one of"):
+        astar.distance_field(jp.asarray(blocked[0]), jp.asarray(goals[0]), RES, kernel="fast")
+
+
 def test_vmap_equals_single_grid(cases):
     blocked, _, goals, fields = cases
     for k in (3, 4, 9):
