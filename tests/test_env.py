@@ -12,6 +12,11 @@ from pgf_mjx.config import make_config
 from pgf_mjx.env import EnvParams, PursuitEnv
 
 
+# one batch size per shared env, so the tests here and in test_physics share compiled functions
+B_TRAIN = 8  # train_env: vreset / vstep / auto_step
+B_DENSE = 4  # dense_env: vreset / vstep / auto_step
+
+
 def _params(r_fov, speed=1.3):
     return EnvParams(r_fov=jp.float32(r_fov), evader_v_max=jp.float32(speed))
 
@@ -54,27 +59,27 @@ def test_capture_terminates(train_env):
 
 def test_time_limit_truncates_and_auto_reset_restarts(train_env):
     env = train_env.env
-    state = train_env.vreset(jax.random.split(jax.random.PRNGKey(0), 2))
-    state = state.replace(step=jp.full((2,), env.cfg.max_steps - 1, jp.int32))
-    nxt = train_env.vstep(state, jp.zeros((2, 3, 2)))
+    state = train_env.vreset(jax.random.split(jax.random.PRNGKey(0), B_TRAIN))
+    state = state.replace(step=jp.full((B_TRAIN,), env.cfg.max_steps - 1, jp.int32))
+    nxt = train_env.vstep(state, jp.zeros((B_TRAIN, 3, 2)))
     assert np.all(np.asarray(nxt.truncated | nxt.terminated))
     assert np.all(np.asarray(nxt.step) == env.cfg.max_steps)
-    auto = train_env.auto_step(state, jp.zeros((2, 3, 2)))
+    auto = train_env.auto_step(state, jp.zeros((B_TRAIN, 3, 2)))
     assert np.all(np.asarray(auto.truncated | auto.terminated))  # the end is reported ...
     assert np.all(np.asarray(auto.step) == 0)  # ... on the first state of the next episode
     assert np.all(np.asarray(auto.metrics.steps) == env.cfg.max_steps)
     assert not np.allclose(np.asarray(auto.pose), np.asarray(nxt.pose))
-    again = train_env.auto_step(auto, jp.zeros((2, 3, 2)))
+    again = train_env.auto_step(auto, jp.zeros((B_TRAIN, 3, 2)))
     assert np.all(np.asarray(again.step) == 1) and not np.any(np.asarray(again.done))
     assert np.all(np.asarray(again.metrics.episode_collisions) <= 3)
 
 
 def _rollout(compiled, key, steps=20):
-    state = compiled.vreset(jax.random.split(key, 3))
+    state = compiled.vreset(jax.random.split(key, B_DENSE))
     keys = jax.random.split(jax.random.fold_in(key, 1), steps)
     poses = []
     for k in keys:
-        action = jax.random.uniform(k, (3, 3, 2), minval=-1, maxval=1) * jp.array([0.6, 0.4])
+        action = jax.random.uniform(k, (B_DENSE, 3, 2), minval=-1, maxval=1) * jp.array([0.6, 0.4])
         state = compiled.auto_step(state, action)
         poses.append(np.asarray(state.pose))
     return np.stack(poses), state
@@ -101,13 +106,13 @@ def test_different_keys_give_different_layouts_and_spawns(dense_env):
 
 def test_vmap_equals_unbatched_and_layouts_step_alone(dense_env):
     env = dense_env.env
-    keys = jax.random.split(jax.random.PRNGKey(11), 4)
+    keys = jax.random.split(jax.random.PRNGKey(11), B_DENSE)
     batched = dense_env.vreset(keys)
     assert len(set(np.asarray(batched.layout).tolist())) >= 2  # several layouts in one batch
     singles = [dense_env.reset(k) for k in keys]
     rng = np.random.default_rng(0)
     for _ in range(6):
-        action = jp.asarray(rng.uniform(-1, 1, (4, 3, 2)) * [0.6, 0.4], dtype=jp.float32)
+        action = jp.asarray(rng.uniform(-1, 1, (B_DENSE, 3, 2)) * [0.6, 0.4], dtype=jp.float32)
         batched = dense_env.vstep(batched, action)
         singles = [dense_env.step(s, action[i]) for i, s in enumerate(singles)]
     for i, s in enumerate(singles):
@@ -119,19 +124,18 @@ def test_vmap_equals_unbatched_and_layouts_step_alone(dense_env):
 
 
 def test_long_random_rollout_has_no_nan(train_env):
-    state = train_env.vreset(jax.random.split(jax.random.PRNGKey(5), 8))
-
-    def body(s, k):
-        a = jax.random.uniform(k, (8, 3, 2), minval=-1, maxval=1) * jp.array([0.6, 0.4])
-        s = jax.vmap(wrappers.AutoResetWrapper(train_env.env).step)(s, a)
-        return s, (s.pose, s.sensors.wall_lidar, s.done)
-
-    _, (pose, wall, done) = jax.jit(lambda s, ks: jax.lax.scan(body, s, ks))(
-        state, jax.random.split(jax.random.PRNGKey(6), 600)
-    )
-    assert np.all(np.isfinite(np.asarray(pose))) and np.all(np.isfinite(np.asarray(wall)))
-    assert np.all(np.asarray(wall) >= 0) and np.all(np.asarray(wall) <= 10.0)
-    assert np.asarray(done).sum() >= 8  # episodes ended and restarted
+    state = train_env.vreset(jax.random.split(jax.random.PRNGKey(5), B_TRAIN))
+    pose, wall, done = [], [], []
+    for k in jax.random.split(jax.random.PRNGKey(6), 600):
+        a = jax.random.uniform(k, (B_TRAIN, 3, 2), minval=-1, maxval=1) * jp.array([0.6, 0.4])
+        state = train_env.auto_step(state, a)
+        pose.append(np.asarray(state.pose))
+        wall.append(np.asarray(state.sensors.wall_lidar))
+        done.append(np.asarray(state.done))
+    pose, wall, done = np.stack(pose), np.stack(wall), np.stack(done)
+    assert np.all(np.isfinite(pose)) and np.all(np.isfinite(wall))
+    assert np.all(wall >= 0) and np.all(wall <= 10.0)
+    assert done.sum() >= 8  # episodes ended and restarted
 
 
 def test_bad_input_fails_clearly(train_env):

@@ -24,6 +24,8 @@ class Rollout:
         pe = self.pgf
         self.reset = jax.jit(pe.reset)
         self.step = jax.jit(pe.step)
+        self.reset_to = jax.jit(pe.reset_to)  # call with an int32 array layout index: one compile
+        self.act = jax.jit(lambda st: pid.pid_action(pe, st))
 
         def body(s, _):
             a = jax.vmap(lambda st: pid.pid_action(pe, st))(s)
@@ -172,10 +174,9 @@ def test_hfsm_modes_follow_the_target(rollout):
 def test_pid_captures_a_cornered_evader(rollout):
     pe = rollout.pgf
     pose = jp.array([[1.8, 1.6, 3.9], [0.5, 2.6, -1.5], [2.6, 0.5, 3.1], [0.6, 0.6, 0.8]])
-    s = jax.jit(pe.reset_to)(0, pose)
-    act = jax.jit(lambda st: pid.pid_action(pe, st))
+    s = rollout.reset_to(jp.int32(0), pose)
     for _ in range(20):
-        s = rollout.step(s, act(s))
+        s = rollout.step(s, rollout.act(s))
         if bool(s.env.terminated):
             break
     assert bool(s.env.terminated)
@@ -238,13 +239,11 @@ def test_euclidean_guidance_points_straight_at_the_subgoal(rollout):
 
 
 def test_auto_reset_starts_a_fresh_layer_after_capture(rollout):
-    pe = rollout.pgf
     pose = jp.array([[1.8, 1.6, 3.9], [0.5, 2.6, -1.5], [2.6, 0.5, 3.1], [0.6, 0.6, 0.8]])
-    reset_to = jax.jit(pe.reset_to)
-    s = reset_to(0, pose)
-    act = jax.jit(lambda st: pid.pid_action(pe, st))
+    reset_to = rollout.reset_to
+    s = reset_to(jp.int32(0), pose)
     for _ in range(20):
-        s_prev, s = s, rollout.step(s, act(s))
+        s_prev, s = s, rollout.step(s, rollout.act(s))
         if bool(s.env.terminated):
             break
     assert bool(s.env.terminated)  # the flags of the step that ended the episode ...
