@@ -19,24 +19,11 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import time
 from pathlib import Path
 
 
-def _best(fn, *args, repeats: int) -> float:
-    import jax
-
-    jax.block_until_ready(fn(*args))
-    best = float("inf")
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        jax.block_until_ready(fn(*args))
-        best = min(best, time.perf_counter() - t0)
-    return best
-
-
-def stages(pe, batch: int):
-    """name -> (jitted fn of (state, actions), what it covers)."""
+def stages(pe) -> dict:
+    """Stage name -> jitted, vmapped fn of (batched PGF state, batched actions)."""
     import jax
     import jax.numpy as jp
 
@@ -94,7 +81,7 @@ def run(arena: int, batch: int, warmup: int, repeats: int, n_layouts: int, overr
     import jax
     import jax.numpy as jp
 
-    from pgf_mjx.bench import _env_for, pgf_fns, random_action_scan
+    from pgf_mjx.bench import _env_for, _time, pgf_fns, random_action_scan
     from pgf_mjx.pgf import PGFEnv, make_pgf_config
 
     env = _env_for(arena, n_layouts)
@@ -105,9 +92,9 @@ def run(arena: int, batch: int, warmup: int, repeats: int, n_layouts: int, overr
     actions = jax.random.uniform(jax.random.PRNGKey(3), (batch, env.n_pursuers, 2), minval=-1.0, maxval=1.0) * limits
     k = pe.cfg.replan_every
     full = random_action_scan(pe.step, env, batch, k)  # k steps: one replanning tick among them
-    rows = [dict(stage=f"full step (mean of {k})", ms=1e3 * _best(full, state, jax.random.PRNGKey(1), repeats=repeats) / k)]
-    for name, fn in stages(pe, batch).items():
-        rows.append(dict(stage=name, ms=1e3 * _best(fn, state, actions, repeats=repeats)))
+    rows = [dict(stage=f"full step (mean of {k})", ms=1e3 * _time(full, state, jax.random.PRNGKey(1), repeats=repeats) / k)]
+    for name, fn in stages(pe).items():
+        rows.append(dict(stage=name, ms=1e3 * _time(fn, state, actions, repeats=repeats)))
     for r in rows:
         r.update(arena=arena, batch=batch, device=str(jax.devices()[0].device_kind))
         print(f"{r['stage']:<24} {r['ms']:9.3f} ms per batched call", flush=True)
@@ -128,9 +115,10 @@ def fields(grids: int, n_layouts: int = 50, repeats: int = 3, seed: int = 0) -> 
     import numpy as np
 
     from pgf_mjx import astar, layout
+    from pgf_mjx.bench import _env_for, _time
 
     res = 0.25
-    env = _env(20, n_layouts)
+    env = _env_for(20, n_layouts)
     occupied = np.stack([~layout.free_space_grid(env.bank.layout(i), 0.0, res) for i in range(n_layouts)])
     rng = np.random.default_rng(seed)
     blocked = occupied[rng.integers(0, n_layouts, grids)]
@@ -146,7 +134,7 @@ def fields(grids: int, n_layouts: int = 50, repeats: int = 3, seed: int = 0) -> 
             d, n = fn(blocked, goals)
             ref = d if ref is None else ref
             row = dict(kernel=kernel, check_every=check, jumps=jumps, grids=grids,
-                       ms=1e3 * _best(fn, blocked, goals, repeats=repeats), steps_max=int(n.max()),
+                       ms=1e3 * _time(fn, blocked, goals, repeats=repeats), steps_max=int(n.max()),
                        steps_mean=float(n.mean()), equal=bool(jp.all(d == ref)),
                        device=str(jax.devices()[0].device_kind))
             rows.append(row)
@@ -155,12 +143,6 @@ def fields(grids: int, n_layouts: int = 50, repeats: int = 3, seed: int = 0) -> 
     finally:
         astar._CHECK_EVERY, astar._N_JUMPS, astar._MAX_JUMP = saved
     return rows
-
-
-def _env(arena: int, n_layouts: int):
-    from pgf_mjx.bench import _env_for
-
-    return _env_for(arena, n_layouts)
 
 
 def main(argv=None) -> None:
