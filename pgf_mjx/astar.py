@@ -121,10 +121,8 @@ def _run_length(ok: Bool[Array, "h w"], di: int, dj: int) -> Int[Array, "h w"]:
 
 
 KERNELS = ("bits", "runs")
-"""Relaxation kernels of `distance_field` (same results, bit for bit): "bits" packs the 32 jump
-permissions of every cell into one uint32 computed before the loop, so a step reads the field at
-32 offsets and one word per cell; "runs" reads the 4 int8 run-length maps at the jump offsets
-and compares (the earlier kernel, kept for A/B timing: `PGFConfig(field_kernel="runs")`)."""
+"""Relaxation kernels of `distance_field`, same fields bit for bit (see the module docstring);
+"runs" is the earlier one, kept for A/B timing (`PGFConfig(field_kernel="runs")`)."""
 
 
 def _solve(
@@ -153,28 +151,31 @@ def _solve(
         """x[..., c + (oi, oj)] for every cell c of the grid, x padded by p."""
         return x[..., p + oi : p + oi + h, p + oj : p + oj + w]
 
-    # the 32 jumps into each cell c: (offset of the source cell, cost, permission at c)
-    # n moves along +u from c - n u end at c; along -u from c + n u they are the +u moves ending
-    # at c + n u (moves are symmetric)
+    # the 32 jumps into each cell c: (offset of the source cell, cost, and where and how long the
+    # run into c must be: runs[line] at c + (pi, pj) >= n). n moves along +u from c - n u end at c;
+    # along -u from c + n u they are the +u moves ending at c + n u (moves are symmetric)
     jumps = []
     for line, (di, dj) in enumerate(_LINES):
         unit = diagonal if di and dj else straight
         for k in range(_N_JUMPS):
             n = 1 << k
-            jumps.append((-n * di, -n * dj, n * unit, lambda r, line=line, n=n: at(r[line], 0, 0) >= n))
-            jumps.append((n * di, n * dj, n * unit, lambda r, line=line, n=n, di=di, dj=dj: at(r[line], n * di, n * dj) >= n))
+            jumps.append((-n * di, -n * dj, n * unit, line, 0, 0, n))
+            jumps.append((n * di, n * dj, n * unit, line, n * di, n * dj, n))
+
+    def allowed(runs, line, pi, pj, n):
+        return at(runs[line], pi, pj) >= n
 
     if kernel == "bits":
         assert len(jumps) <= 32, "the bits kernel packs at most 32 jumps into a uint32"
         perm = jp.zeros((h, w), jp.uint32)
-        for b, (_, _, _, allowed) in enumerate(jumps):
-            perm = perm | (allowed(runs).astype(jp.uint32) << b)
+        for b, (*_, line, pi, pj, n) in enumerate(jumps):
+            perm = perm | (allowed(runs, line, pi, pj, n).astype(jp.uint32) << b)
 
         def relax(_, carry):
             d, perm = carry
             dp = jp.pad(d, p, constant_values=_BIG)
             new = d
-            for b, (oi, oj, cost, _) in enumerate(jumps):
+            for b, (oi, oj, cost, *_) in enumerate(jumps):
                 new = jp.minimum(new, jp.where(((perm >> b) & 1) != 0, at(dp, oi, oj) + cost, _BIG))
             # Loop-variant on purpose (d is never negative, XLA cannot know it): otherwise XLA's
             # loop-invariant code motion hoists the 32 permission masks out of the loop, 32
@@ -188,8 +189,8 @@ def _solve(
             d, runs = carry
             dp = jp.pad(d, p, constant_values=_BIG)
             new = d
-            for oi, oj, cost, allowed in jumps:
-                new = jp.minimum(new, at(dp, oi, oj) + jp.where(allowed(runs), cost, _BIG))
+            for oi, oj, cost, line, pi, pj, n in jumps:
+                new = jp.minimum(new, at(dp, oi, oj) + jp.where(allowed(runs, line, pi, pj, n), cost, _BIG))
             # The no-op clamp makes `runs` loop-variant (see above; hoisted, the 32 jump masks
             # would be int32 arrays, 32x the memory of the field).
             return new, jp.minimum(runs, p)

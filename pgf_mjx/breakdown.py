@@ -27,9 +27,6 @@ def stages(pe) -> dict:
     import jax
     import jax.numpy as jp
 
-    from pgf_mjx import belief
-
-    cfg, ecfg = pe.cfg, pe.env.cfg
     n = pe.n_pursuers
 
     def physics(s, a):
@@ -39,17 +36,10 @@ def stages(pe) -> dict:
         return pe.env.observe(pe.env.advance(s.env, a))
 
     def rays(s, a):
-        es = s.env
-        return pe.env.static_rays(es.layout, es.pose, cfg.map_rays)
+        return pe._map_rays(s.env)
 
     def bel_update(s, a):
-        es = s.env
-        r = pe.env.static_rays(es.layout, es.pose, cfg.map_rays)
-        return belief.update(
-            s.layer.belief, es.pose[:n, :2], es.pose[:n, 2], r, es.params.r_fov, cfg.fused,
-            max_range=ecfg.lidar_range, decay=cfg.confidence_decay,
-            fov_half_angle=ecfg.fov_half_angle, fov_free=cfg.fov_free, with_seen=True,
-        )
+        return pe._sense(s.layer.belief, s.env)
 
     def allocate(s, a):
         es, h = s.env, s.layer.hfsm
@@ -81,13 +71,13 @@ def run(arena: int, batch: int, warmup: int, repeats: int, n_layouts: int, overr
     import jax
     import jax.numpy as jp
 
-    from pgf_mjx.bench import _env_for, _time, pgf_fns, random_action_scan
+    from pgf_mjx.bench import _env_for, _time, random_action_scan
     from pgf_mjx.pgf import PGFEnv, make_pgf_config
 
     env = _env_for(arena, n_layouts)
     pe = PGFEnv(env, make_pgf_config(auto_reset=True, **(overrides or {})))
-    reset, scan = pgf_fns(env, batch, warmup, overrides)
-    state = scan(reset(jax.random.split(jax.random.PRNGKey(0), batch)), jax.random.PRNGKey(2))
+    warm = random_action_scan(pe.step, env, batch, warmup)
+    state = warm(jax.jit(jax.vmap(pe.reset))(jax.random.split(jax.random.PRNGKey(0), batch)), jax.random.PRNGKey(2))
     limits = jp.array([env.cfg.max_turn, env.cfg.max_accel])
     actions = jax.random.uniform(jax.random.PRNGKey(3), (batch, env.n_pursuers, 2), minval=-1.0, maxval=1.0) * limits
     k = pe.cfg.replan_every

@@ -369,17 +369,27 @@ class PGFEnv:
             prev_action=jp.zeros((n, 2)),
         )
 
+    def _map_rays(self, es: State) -> Float[Array, "n r"]:
+        """The rays that build the belief maps: `map_rays` static rays, or the 8 lidar rays."""
+        cfg = self.cfg
+        return es.sensors.wall_lidar if cfg.map_rays == 0 else self.env.static_rays(es.layout, es.pose, cfg.map_rays)
+
+    def _sense(self, bel: belief.BeliefState, es: State) -> tuple[belief.BeliefState, Bool[Array, "n h w"]]:
+        """The belief maps updated from the sensed state `es`, and the cells each FOV saw."""
+        cfg, ecfg = self.cfg, self.env.cfg
+        n = self.n_pursuers
+        return belief.update(
+            bel, es.pose[:n, :2], es.pose[:n, 2], self._map_rays(es), es.params.r_fov, cfg.fused,
+            max_range=ecfg.lidar_range, decay=cfg.confidence_decay,
+            fov_half_angle=ecfg.fov_half_angle, fov_free=cfg.fov_free, with_seen=True,
+        )
+
     def _update(self, layer: Layer, es: State, tick: Int[Array, ""]) -> tuple[Layer, Bool[Array, "n h w"]]:
         """Sensing, memory, allocation, sub-FSM and planning at the (sensed) state `es`."""
         cfg, ecfg = self.cfg, self.env.cfg
         n = self.n_pursuers
         xy, heading = es.pose[:n, :2], es.pose[:n, 2]
-        rays = es.sensors.wall_lidar if cfg.map_rays == 0 else self.env.static_rays(es.layout, es.pose, cfg.map_rays)
-        bel, seen = belief.update(
-            layer.belief, xy, heading, rays, es.params.r_fov, cfg.fused,
-            max_range=ecfg.lidar_range, decay=cfg.confidence_decay,
-            fov_half_angle=ecfg.fov_half_angle, fov_free=cfg.fov_free, with_seen=True,
-        )
+        bel, seen = self._sense(layer.belief, es)
         visible = es.sensors.target_visible & (not cfg.search_only)
         h = hfsm.update_target_memory(layer.hfsm, xy, visible, es.pose[n, :2], cfg.hfsm)
         margin = layout.ROBOT_RADIUS  # led sub-goals stay inside the arena
