@@ -132,8 +132,10 @@ def ray_evidence(
     # Negative indices wrap around under `.at[]`, so outside samples get a row past the end,
     # which mode="drop" discards whatever their column.
     row = jp.where(inside, row, shape[0])
-    grid = jp.full(shape, UNKNOWN, jp.int8)
-    return grid.at[row.ravel(), col.ravel()].max(value.ravel(), mode="drop")
+    # The scatter runs on int32 and the result is cast: GPUs have no 8-bit atomic max, so an int8
+    # scatter is a compare-and-swap loop on the enclosing word (same values either way).
+    grid = jp.full(shape, UNKNOWN, jp.int32)
+    return grid.at[row.ravel(), col.ravel()].max(value.ravel().astype(jp.int32), mode="drop").astype(jp.int8)
 
 
 def ray_update(

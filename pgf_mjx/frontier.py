@@ -15,10 +15,13 @@ Everything here is a pure function of fixed-shape arrays: jit- and vmap-able, bo
 
 from __future__ import annotations
 
+import functools
+import itertools
 import math
 
 import jax
 import jax.numpy as jp
+import numpy as np
 from jaxtyping import Array, Bool, Float, Int
 
 from pgf_mjx.physics import wrap_angle  # noqa: F401  (part of this module's API)
@@ -256,6 +259,69 @@ def hungarian(
     return jp.where(ok, col, -1)
 
 
+ASSIGNERS = ("auto", "enumerate", "jv")
+ENUMERATE_LIMIT = 4096  # "auto" enumerates while (k + 1)^n is at most this
+
+
+@functools.lru_cache(maxsize=None)
+def _assignments(n: int, k: int) -> np.ndarray:
+    """Every partial assignment of n rows to distinct columns of k (-1: row unassigned), (C, n),
+    in lexicographic order with -1 ranked after every column (so ties go to low columns, row 0
+    first)."""
+    options = list(range(k)) + [-1]
+    rows = [c for c in itertools.product(options, repeat=n) if len({x for x in c if x >= 0}) == sum(x >= 0 for x in c)]
+    return np.asarray(rows, np.int32).reshape(-1, n)
+
+
+def enumerate_assignment(
+    cost: Float[Array, "n k"],
+    row_active: Bool[Array, " n"] | None = None,
+    col_available: Bool[Array, " k"] | None = None,
+) -> Int[Array, " n"]:
+    """`hungarian`'s result by exhaustive search: the same contract (masks, -1, as many active
+    rows served as there can be, then minimum total cost), for small n and k only.
+
+    All partial assignments to distinct columns (229 for n = 3, k = 6) are scored at once, with no
+    loop: under `vmap` on a GPU this is a few fused kernels, where the Kuhn-Munkres search is
+    nested while loops synchronised with the host at every iteration. Among equal totals the first
+    in `_assignments` order wins (lowest column for row 0, then row 1, ...).
+    """
+    n, k = cost.shape
+    if (k + 1) ** n > ENUMERATE_LIMIT:
+        raise ValueError(f"enumerate_assignment: (k + 1)^n = {(k + 1) ** n} combinations for n={n}, k={k} "
+                         f"exceed ENUMERATE_LIMIT={ENUMERATE_LIMIT}; use hungarian (assigner 'jv' or 'auto')")
+    row_active = jp.ones((n,), bool) if row_active is None else row_active.astype(bool)
+    col_available = jp.ones((k,), bool) if col_available is None else col_available.astype(bool)
+    combos = jp.asarray(_assignments(n, k))  # (C, n)
+    on = combos >= 0
+    c = jp.clip(combos, 0, k - 1)
+    ok = jp.all(~on | (row_active[None, :] & col_available[c]), axis=1)
+    served = jp.sum(on, axis=1)
+    most = jp.max(jp.where(ok, served, -1))
+    entry = cost.astype(jp.result_type(float))[jp.arange(n)[None, :], c]
+    total = jp.sum(jp.where(on & ok[:, None], entry, 0.0), axis=1)
+    best = jp.argmin(jp.where(ok & (served == most), total, jp.inf))
+    return combos[best]
+
+
+def assign(
+    cost: Float[Array, "n k"],
+    row_active: Bool[Array, " n"] | None = None,
+    col_available: Bool[Array, " k"] | None = None,
+    method: str = "auto",
+) -> Int[Array, " n"]:
+    """Minimum-cost assignment (`hungarian`'s contract) by `method` of `ASSIGNERS`: "jv" the
+    Kuhn-Munkres search, "enumerate" exhaustive search, "auto" enumeration while (k + 1)^n <=
+    ENUMERATE_LIMIT (n = 3 agents, K = 6 candidates: 343) and Kuhn-Munkres above. Both are exact;
+    they can differ only in which of several equal-cost optima they return."""
+    if method not in ASSIGNERS:
+        raise ValueError(f"assignment method must be one of {ASSIGNERS}, got {method!r}")
+    n, k = cost.shape
+    if method == "enumerate" or (method == "auto" and (k + 1) ** n <= ENUMERATE_LIMIT):
+        return enumerate_assignment(cost, row_active, col_available)
+    return hungarian(cost, row_active, col_available)
+
+
 def reserved_cells(
     shape: tuple[int, int],
     res: float,
@@ -284,6 +350,7 @@ def allocate(
     lock_radius: float = 1.0,
     relax: bool = True,
     frontier: Bool[Array, "h w"] | None = None,
+    assigner: str = "auto",
 ) -> tuple[Float[Array, "n 2"], Bool[Array, " n"]]:
     """Event-triggered Directional Frontier Allocation for the requesting agents.
 
@@ -291,7 +358,7 @@ def allocate(
     before sampling (so no candidate slot is spent near a goal someone already owns); K
     candidates come from `directional_fps` around the requesters (with `relax`, slots that
     suppression leaves empty are filled by plain FPS); requesters are matched jointly to distinct
-    valid candidates by `hungarian` on `assignment_cost`.
+    valid candidates by `assign` (method `assigner`) on `assignment_cost`.
 
     Args:
       belief: (H, W) team belief map.
@@ -305,6 +372,7 @@ def allocate(
         minus the reserved cells; the caller has already removed what it reserves (the PGF layer
         builds its candidates with `reserved_cells` and adds stale cells once the frontier runs
         short).
+      assigner: `ASSIGNERS` method of the matching (static).
     Returns:
       new_goals (N, 2): the assigned candidate where `got`, else `locked_goals` unchanged;
       got (N,): requester that received a goal (False for non-requesters, and for requesters
@@ -318,7 +386,7 @@ def allocate(
         frontier.astype(bool), res, agent_xy, requesting, k, suppression=suppression, relax=relax
     )
     cost = assignment_cost(agent_xy, agent_heading, goals, v_max, w_angle)
-    col = hungarian(cost, row_active=requesting, col_available=valid)
+    col = assign(cost, row_active=requesting, col_available=valid, method=assigner)
     got = col >= 0
     new_goals = jp.where(got[:, None], goals[jp.clip(col, 0, k - 1)], locked_goals)
     return new_goals, got

@@ -83,6 +83,7 @@ class PGFConfig:
     n_candidates: int | None = None  # K; None = 2 N
     suppression: bool = True  # 45 deg sector suppression, frontier.directional_fps (False: the "w/o Angle Suppression" ablation)
     w_angle: float = 2.0
+    assigner: str = "auto"  # frontier.ASSIGNERS: the Hungarian step's method (exact either way; "auto" enumerates for small N, K)
     lock_radius: float = 1.0  # frontier cells this close to a teammate's locked goal are excluded
     frontier_map: str = "map"  # "map": the belief map's frontier; "observed": edge of the FOV-searched region (20x20 PID coverage at 200 steps: 66% vs 63%)
     allocator: str = "dfa"  # "dfa": Directional Frontier Allocation; "greedy": nearest frontier cell
@@ -110,6 +111,8 @@ class PGFConfig:
             raise ValueError(f"res must be > 0 (m), got {self.res}")
         if self.tick_allocation and not self.sync_replan:
             raise ValueError("tick_allocation needs sync_replan=True (the ticks are the synchronized replans)")
+        if self.assigner not in frontier.ASSIGNERS:
+            raise ValueError(f"assigner must be one of {frontier.ASSIGNERS}, got {self.assigner!r}")
         if self.field_kernel not in astar.KERNELS:
             raise ValueError(f"field_kernel must be one of {astar.KERNELS}, got {self.field_kernel!r}")
         if self.inflate < 0:
@@ -446,7 +449,7 @@ class PGFEnv:
             return frontier.allocate(
                 bel.team, cfg.res, xy, heading, requesting, locked_goals, locked, self.k,
                 self.env.cfg.pursuer_v_max, cfg.w_angle, cfg.suppression, cfg.lock_radius,
-                frontier=cand,
+                frontier=cand, assigner=cfg.assigner,
             )
         # greedy: every requester takes its nearest candidate cell, no coordination
         nearest, any_left = self._nearest(jp.broadcast_to(cand, (xy.shape[0], *self.shape)), xy)

@@ -83,6 +83,49 @@ def test_hungarian_more_rows_than_columns_and_empty_masks():
     np.testing.assert_array_equal(nocol, [-1, -1, -1])
 
 
+@pytest.mark.parametrize("n,k", [(3, 6), (2, 5), (4, 4), (3, 2)])
+def test_enumeration_equals_hungarian_and_scipy_with_masks(n, k):
+    rng = np.random.default_rng(10 * n + k)
+    b = 300
+    cost = (rng.random((b, n, k)) * 10.0).astype(np.float32)
+    rows = rng.random((b, n)) < 0.7
+    cols = rng.random((b, k)) < 0.6
+    cost_in = np.where(rows[:, :, None] & cols[:, None, :], cost, np.nan).astype(np.float32)
+    enum = np.asarray(jax.jit(jax.vmap(frontier.enumerate_assignment))(cost_in, rows, cols))
+    # Continuous random costs: one optimum, so the two exact methods agree entry for entry.
+    np.testing.assert_array_equal(enum, np.asarray(vhungarian(cost_in, rows, cols)))
+    for c, a, r, cv in zip(cost, enum, rows, cols):
+        assert (a[~r] == -1).all()
+        assigned = a[a >= 0]
+        assert cv[assigned].all() and len(set(assigned.tolist())) == len(assigned)
+        ri, ci = np.flatnonzero(r), np.flatnonzero(cv)
+        rr, cc = linear_sum_assignment(c[np.ix_(ri, ci)])
+        assert len(assigned) == len(rr)
+        assert total(c, a) == pytest.approx(c[np.ix_(ri, ci)][rr, cc].sum(), abs=1e-4)
+
+
+def test_enumeration_ties_go_to_the_lexicographically_first_optimum():
+    # Integer costs tie often: the documented rule (lowest column for row 0, then row 1, ...)
+    # against a loop over every permutation in lexicographic order.
+    rng = np.random.default_rng(11)
+    n, k = 3, 6
+    cost = rng.integers(0, 3, size=(80, n, k)).astype(np.float32)
+    enum = np.asarray(jax.jit(jax.vmap(frontier.enumerate_assignment))(cost))
+    for c, a in zip(cost, enum):
+        first = min(itertools.permutations(range(k), n), key=lambda p: c[np.arange(n), list(p)].sum())
+        np.testing.assert_array_equal(a, first)
+
+
+def test_assign_dispatch_and_errors():
+    cost = jp.asarray(np.random.default_rng(0).random((3, 6)), jp.float32)
+    np.testing.assert_array_equal(frontier.assign(cost, method="auto"), frontier.enumerate_assignment(cost))
+    np.testing.assert_array_equal(frontier.assign(cost, method="jv"), frontier.hungarian(cost))
+    with pytest.raises(ValueError, match="ASSIGNERS|one of"):
+        frontier.assign(cost, method="greedy")
+    with pytest.raises(ValueError, match="ENUMERATE_LIMIT"):
+        frontier.enumerate_assignment(jp.zeros((6, 9)))
+
+
 # --- frontier mask ---------------------------------------------------------------------------
 
 
