@@ -59,6 +59,11 @@ class TrainConfig:
     seed: int = 0
     # env: "pgf" (PGFEnv on the fixed 10x10 training map) or "fast" (fast_env.FastEnv, for smoke runs)
     env: str = "pgf"
+    # training arena of the "pgf" env: 10 = the fixed 10x10 training map; 15 or 20 = `train_layouts`
+    # dense layouts of that size from the "dev" seeds 0..train_layouts-1 (below
+    # layout.EVAL_SEED_OFFSET: never an evaluation layout)
+    train_arena: int = 10
+    train_layouts: int = 64
     guidance: str = "astar"  # PGFConfig.guidance: "astar" (PGF-MAPPO), "euclidean", "none" (Vanilla)
     allocator: str = "dfa"
     suppression: bool = True
@@ -108,6 +113,10 @@ class TrainConfig:
     def __post_init__(self):
         if self.env not in ("pgf", "fast"):
             raise ValueError(f"env must be 'pgf' or 'fast', got {self.env!r}")
+        if self.train_arena not in (10, 15, 20):
+            raise ValueError(f"train_arena must be 10 (the fixed training map), 15 or 20 (dense dev layouts), got {self.train_arena}")
+        if self.train_layouts < 1:
+            raise ValueError(f"train_layouts must be >= 1, got {self.train_layouts}")
         if len(self.stage_steps) != curriculum.N_STAGES:
             raise ValueError(f"stage_steps needs {curriculum.N_STAGES} budgets (one per stage), got {self.stage_steps}")
         if not 0 <= self.first_stage < curriculum.N_STAGES:
@@ -219,7 +228,8 @@ def make_train_config(preset: str = "default", overrides: dict[str, Any] | None 
 
 
 def make_env(cfg: TrainConfig):
-    """The training env of `cfg`: the PGF layer on the fixed 10x10 map, auto-resetting."""
+    """The training env of `cfg`: the PGF layer on the fixed 10x10 map (or, with `train_arena` 15
+    or 20, on `train_layouts` dense dev layouts of that size), auto-resetting."""
     if cfg.env == "fast":
         from pgf_mjx.fast_env import FastEnv
 
@@ -231,7 +241,11 @@ def make_env(cfg: TrainConfig):
     pgf_cfg = make_pgf_config(
         auto_reset=True, **cfg.pgf_switches, reward=dataclasses.replace(make_pgf_config().reward, gamma=cfg.discount),
     )
-    return PGFEnv(PursuitEnv(make_config()), pgf_cfg)
+    if cfg.train_arena == 10:
+        env_cfg = make_config()
+    else:
+        env_cfg = make_config(arena_size=float(cfg.train_arena), layout_set="dev", n_layouts=cfg.train_layouts)
+    return PGFEnv(PursuitEnv(env_cfg), pgf_cfg)
 
 
 # -- agents folded into the batch ---------------------------------------------------------------

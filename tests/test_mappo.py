@@ -159,6 +159,18 @@ def test_config_errors():
     assert mappo.make_train_config("default", {"num_envs": "64", "advance_success": "None"}).num_envs == 64
     with pytest.raises(ValueError, match="num_minibatches"):
         mappo.Trainer(mappo.make_train_config("smoke", num_envs=5, num_minibatches=4), FastEnv())
+    with pytest.raises(ValueError, match="train_arena must be 10"):
+        mappo.make_train_config("default", train_arena=12)
+
+
+def test_dense_training_arena_uses_dev_layouts_only():
+    from pgf_mjx import layout
+
+    pe = mappo.make_env(mappo.make_train_config("default", train_arena=15, train_layouts=3))
+    assert (pe.env.cfg.arena_size, pe.shape) == (15.0, (60, 60))
+    # the dev seeds 0..2, disjoint from the evaluation seeds
+    assert tuple(pe.env.bank.seeds) == (0, 1, 2)
+    assert all(seed < layout.EVAL_SEED_OFFSET for seed in pe.env.bank.seeds)
 
 
 @pytest.fixture(scope="module")
