@@ -118,8 +118,9 @@ def test_enumeration_ties_go_to_the_lexicographically_first_optimum():
 
 def test_assign_dispatch_and_errors():
     cost = jp.asarray(np.random.default_rng(0).random((3, 6)), jp.float32)
-    np.testing.assert_array_equal(frontier.assign(cost, method="auto"), frontier.enumerate_assignment(cost))
-    np.testing.assert_array_equal(frontier.assign(cost, method="jv"), frontier.hungarian(cost))
+    auto = jax.jit(lambda c: frontier.assign(c, method="auto"))(cost)
+    np.testing.assert_array_equal(auto, jax.jit(frontier.enumerate_assignment)(cost))
+    np.testing.assert_array_equal(jax.jit(lambda c: frontier.assign(c, method="jv"))(cost), jax.jit(frontier.hungarian)(cost))
     with pytest.raises(ValueError, match="ASSIGNERS|one of"):
         frontier.assign(cost, method="greedy")
     with pytest.raises(ValueError, match="ENUMERATE_LIMIT"):
