@@ -64,6 +64,10 @@ class TrainConfig:
     # layout.EVAL_SEED_OFFSET: never an evaluation layout)
     train_arena: int = 10
     train_layouts: int = 64
+    # a policy folder (policy.json + policy.msgpack, e.g. checkpoints/pgf_mappo) to start from
+    # instead of random weights: its parameters and observation normaliser (fine-tuning, e.g. onto
+    # train_arena=20 with first_stage=4). Network size and PGF switches must match the run's
+    init_policy: str | None = None
     guidance: str = "astar"  # PGFConfig.guidance: "astar" (PGF-MAPPO), "euclidean", "none" (Vanilla)
     allocator: str = "dfa"
     suppression: bool = True
@@ -506,6 +510,33 @@ def make_mesh(n_devices: int | None = None) -> Mesh:
     return Mesh(np.asarray(devices[:n]), ("data",))
 
 
+INIT_POLICY_COUNT = 1e6
+"""Observations the normaliser of an `init_policy` run counts its source's statistics as."""
+
+
+def _start_policy(cfg: TrainConfig, env):
+    """The `init_policy` of `cfg`, checked against the run's network and PGF switches."""
+    from pgf_mjx.checkpoint import load_policy
+
+    policy = load_policy(cfg.init_policy)
+    info = policy.info
+    mine = dict(obs_size=env.observation_size, hidden=cfg.hidden, shared_trunk=cfg.shared_trunk,
+                action_size=env.action_size, normalize_observations=cfg.normalize_observations)
+    theirs = dict(obs_size=info["obs_size"], hidden=info["hidden"], shared_trunk=info["shared_trunk"],
+                  action_size=len(info["action_scale"]), normalize_observations=info["normalize_observations"])
+    if env.__class__.__name__ == "PGFEnv":
+        mine.update(cfg.pgf_switches)
+        theirs.update(policy.pgf_switches)
+    diff = {k: (theirs[k], mine[k]) for k in mine if theirs[k] != mine[k]}
+    if diff:
+        raise ValueError(
+            f"init_policy={cfg.init_policy} does not fit this run: "
+            + ", ".join(f"{k} is {a} there and {b} here" for k, (a, b) in diff.items())
+            + "; change the run's settings (or the method) to the policy's"
+        )
+    return policy
+
+
 class Trainer:
     """The jitted pieces of one configuration, on one device mesh.
 
@@ -517,6 +548,7 @@ class Trainer:
         self.cfg = cfg
         self.env = make_env(cfg) if env is None else env
         self.nets = make_networks(self.env.observation_size, self.env.action_size, cfg.hidden, cfg.shared_trunk)
+        self.start = None if cfg.init_policy is None else _start_policy(cfg, self.env)
         self.optimizer = make_optimizer(cfg)
         self.mesh = make_mesh(cfg.n_devices) if mesh is None else mesh
         d = self.mesh.devices.size
@@ -561,6 +593,12 @@ class Trainer:
         k_params, key = jax.random.split(key)
         params = self.nets.init(k_params)
         normalizer = running_statistics.init_state(specs.Array((self.env.observation_size,), jp.dtype("float32")))
+        if self.start is not None:
+            # the source's statistics, weighted as INIT_POLICY_COUNT observations
+            params = self.start.params
+            c = jp.float32(INIT_POLICY_COUNT)
+            normalizer = normalizer.replace(mean=self.start.mean, std=self.start.std,
+                                            summed_variance=self.start.std**2 * c, count=c)
         zero = jp.int32(0)
         rnd_state = None
         if self.cfg.rnd_coef > 0:

@@ -1,6 +1,7 @@
 """The recurrent MAPPO trainer: GAE, hidden-state resets, agent folding, curriculum, checkpoints,
 resume and the multi-device path (on the tiny `FastEnv`; one update on the real PGF env)."""
 
+import dataclasses
 import json
 import os
 import shutil
@@ -185,6 +186,21 @@ def smoke_runs(tmp_path_factory):
     s_part = mappo.train(cfg, part, trainer=trainer, max_updates=40, progress=quiet)
     s_resumed = mappo.train(cfg, part, resume=True, trainer=trainer, progress=quiet)
     return cfg, full, part, (s_full, s_part, s_resumed), trainer
+
+
+def test_init_policy_starts_from_a_saved_policy(smoke_runs):
+    cfg, full, *_ = smoke_runs
+    saved = checkpoint.load_policy(full)
+    trainer = mappo.Trainer(dataclasses.replace(cfg, init_policy=str(full)), FastEnv())
+    ts = trainer.init(jax.random.PRNGKey(5))
+    for a, b in zip(jax.tree.leaves(ts.params), jax.tree.leaves(saved.params)):
+        np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+    np.testing.assert_allclose(np.asarray(ts.normalizer.mean), np.asarray(saved.mean))
+    np.testing.assert_allclose(np.asarray(ts.normalizer.std), np.asarray(saved.std), rtol=1e-6)
+    with pytest.raises(ValueError, match="hidden is 32 there and 16 here"):
+        mappo.Trainer(dataclasses.replace(cfg, init_policy=str(full), hidden=16), FastEnv())
+    with pytest.raises(FileNotFoundError, match="no policy in"):
+        mappo.Trainer(dataclasses.replace(cfg, init_policy=str(full / "nowhere")), FastEnv())
 
 
 def _rows(run_dir):
