@@ -517,6 +517,7 @@ INIT_POLICY_COUNT = 1e6
 def _start_policy(cfg: TrainConfig, env):
     """The `init_policy` of `cfg`, checked against the run's network and PGF switches."""
     from pgf_mjx.checkpoint import load_policy
+    from pgf_mjx.pgf import PGFEnv
 
     policy = load_policy(cfg.init_policy)
     info = policy.info
@@ -524,7 +525,7 @@ def _start_policy(cfg: TrainConfig, env):
                 action_size=env.action_size, normalize_observations=cfg.normalize_observations)
     theirs = dict(obs_size=info["obs_size"], hidden=info["hidden"], shared_trunk=info["shared_trunk"],
                   action_size=len(info["action_scale"]), normalize_observations=info["normalize_observations"])
-    if env.__class__.__name__ == "PGFEnv":
+    if isinstance(env, PGFEnv):
         mine.update(cfg.pgf_switches)
         theirs.update(policy.pgf_switches)
     diff = {k: (theirs[k], mine[k]) for k in mine if theirs[k] != mine[k]}

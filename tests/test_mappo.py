@@ -203,6 +203,12 @@ def test_init_policy_starts_from_a_saved_policy(smoke_runs):
         mappo.Trainer(dataclasses.replace(cfg, init_policy=str(full / "nowhere")), FastEnv())
 
 
+def test_init_policy_must_fit_the_method():
+    committed = os.path.join(os.path.dirname(__file__), "..", "checkpoints", "pgf_mappo")
+    with pytest.raises(ValueError, match="guidance is astar there and euclidean here"):
+        mappo.Trainer(mappo.make_train_config("table1", method="euclidean", init_policy=committed))
+
+
 def _rows(run_dir):
     import csv
 
