@@ -1,13 +1,16 @@
 """Shared, session-scoped compiled functions: MJX compilation takes tens of seconds on CPU.
 
-The XLA flag must be set before JAX is imported: without it `jit(vmap(mjx.step))` can hang on the
-2-core CPU (see the project's MJX notes).
+The XLA flags must be set before JAX is imported: without the scheduler flag `jit(vmap(mjx.step))`
+can hang on the 2-core CPU (see the project's MJX notes).
 """
 
 import os
 
+# The suite is compile-bound: LLVM optimisation level 0 compiles faster than it runs slower
+# (test_evader.py 62 s -> 54 s on the 2-core CPU).
 os.environ["XLA_FLAGS"] = (
-    os.environ.get("XLA_FLAGS", "") + " --xla_cpu_enable_concurrency_optimized_scheduler=false"
+    os.environ.get("XLA_FLAGS", "")
+    + " --xla_cpu_enable_concurrency_optimized_scheduler=false --xla_backend_optimization_level=0"
 ).strip()
 os.environ.setdefault("MUJOCO_GL", "egl")
 
