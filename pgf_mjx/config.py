@@ -97,9 +97,9 @@ def make_config(**overrides: Any) -> EnvConfig:
     return EnvConfig(**_checked(EnvConfig, overrides))
 
 
-def arena_config(arena_size: float, n_layouts: int = 64, **overrides: Any) -> EnvConfig:
+def arena_config(arena_size: float, n_layouts: int = 64, layout_set: str = "eval", **overrides: Any) -> EnvConfig:
     """The standard config of an arena size: the fixed training map for 10 m, `n_layouts`
-    evaluation layouts for 15 and 20 m."""
+    layouts of `layout_set` ("eval", or "dev" for training) for 15 and 20 m."""
     if float(arena_size) == 10.0:
         return make_config(**overrides)
-    return make_config(arena_size=float(arena_size), layout_set="eval", n_layouts=n_layouts, **overrides)
+    return make_config(arena_size=float(arena_size), layout_set=layout_set, n_layouts=n_layouts, **overrides)

@@ -263,6 +263,10 @@ ASSIGNERS = ("auto", "enumerate", "jv")
 ENUMERATE_LIMIT = 4096  # "auto" enumerates while (k + 1)^n is at most this
 
 
+def _enumerable(n: int, k: int) -> bool:
+    return (k + 1) ** n <= ENUMERATE_LIMIT
+
+
 @functools.lru_cache(maxsize=None)
 def _assignments(n: int, k: int) -> np.ndarray:
     """Every partial assignment of n rows to distinct columns of k (-1: row unassigned), (C, n),
@@ -287,7 +291,7 @@ def enumerate_assignment(
     in `_assignments` order wins (lowest column for row 0, then row 1, ...).
     """
     n, k = cost.shape
-    if (k + 1) ** n > ENUMERATE_LIMIT:
+    if not _enumerable(n, k):
         raise ValueError(f"enumerate_assignment: (k + 1)^n = {(k + 1) ** n} combinations for n={n}, k={k} "
                          f"exceed ENUMERATE_LIMIT={ENUMERATE_LIMIT}; use hungarian (assigner 'jv' or 'auto')")
     row_active = jp.ones((n,), bool) if row_active is None else row_active.astype(bool)
@@ -317,7 +321,7 @@ def assign(
     if method not in ASSIGNERS:
         raise ValueError(f"assignment method must be one of {ASSIGNERS}, got {method!r}")
     n, k = cost.shape
-    if method == "enumerate" or (method == "auto" and (k + 1) ** n <= ENUMERATE_LIMIT):
+    if method == "enumerate" or (method == "auto" and _enumerable(n, k)):
         return enumerate_assignment(cost, row_active, col_available)
     return hungarian(cost, row_active, col_available)
 

@@ -238,18 +238,14 @@ def make_env(cfg: TrainConfig):
         from pgf_mjx.fast_env import FastEnv
 
         return FastEnv()
-    from pgf_mjx.config import make_config
+    from pgf_mjx.config import arena_config
     from pgf_mjx.env import PursuitEnv
     from pgf_mjx.pgf import PGFEnv, make_pgf_config
 
     pgf_cfg = make_pgf_config(
         auto_reset=True, **cfg.pgf_switches, reward=dataclasses.replace(make_pgf_config().reward, gamma=cfg.discount),
     )
-    if cfg.train_arena == 10:
-        env_cfg = make_config()
-    else:
-        env_cfg = make_config(arena_size=float(cfg.train_arena), layout_set="dev", n_layouts=cfg.train_layouts)
-    return PGFEnv(PursuitEnv(env_cfg), pgf_cfg)
+    return PGFEnv(PursuitEnv(arena_config(cfg.train_arena, cfg.train_layouts, layout_set="dev")), pgf_cfg)
 
 
 # -- agents folded into the batch ---------------------------------------------------------------
