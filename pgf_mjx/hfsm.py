@@ -30,7 +30,7 @@ ASSIGN, APPROACH, SWEEP = 0, 1, 2
 @dataclasses.dataclass(frozen=True)
 class HFSMConfig:
     approach_radius: float = 2.0  # m: Approach -> Sweep (paper's d_approach)
-    sweep_steps: int = 15  # step limit of a Local Sweep
+    sweep_steps: int = 10  # step limit of a Local Sweep (was 15; chosen with the PID gains of `pid.PIDGains` on 20x20 coverage, README)
     lkp_expiry: int = 25  # steps (5 s) an unseen LKP stays valid
     lkp_reached: float = 0.5  # m: reaching the LKP without seeing the target invalidates it
     # Pursuit sub-goals lead the target (project choice): the team estimates the target's velocity

@@ -87,6 +87,13 @@ class PGFConfig:
     lock_radius: float = 1.0  # frontier cells this close to a teammate's locked goal are excluded
     frontier_map: str = "map"  # "map": the belief map's frontier; "observed": edge of the FOV-searched region (20x20 PID coverage at 200 steps: 66% vs 63%)
     allocator: str = "dfa"  # "dfa": Directional Frontier Allocation; "greedy": nearest frontier cell
+    # informative frontier (project choice, beyond the paper): a candidate frontier cell must have at
+    # least this fraction of the cells within `gain_radius` still unobserved-and-not-occupied
+    # (0: every frontier cell is a candidate, the paper's DFA). The map's frontier comes from 10 m
+    # lidar rays and runs far ahead of the 2 m detection disc: many of its cells sit next to space
+    # the team has already searched, or in small lidar shadows; visiting them adds little coverage
+    min_gain: float = 0.85  # 20x20 PID coverage, 16 dev layouts, default gains: steps to 80% 189 (0) / 185 (0.5) / 187 (0.7) / 172 (0.85)
+    gain_radius: float = 2.0
     guidance: str = "astar"  # "astar", "euclidean" or "none"
     stale_confidence: float = 0.5  # once no frontier is left, free cells below this confidence are searched again
     sweep_radius: float = 2.0
@@ -126,6 +133,10 @@ class PGFConfig:
             )
         if self.map_rays != 0 and self.map_rays < 8:
             raise ValueError(f"map_rays must be 0 (use the 8 lidar rays) or >= 8, got {self.map_rays}")
+        if not 0 <= self.min_gain <= 1:
+            raise ValueError(f"min_gain is a fraction of a window's cells, in [0, 1]; got {self.min_gain}")
+        if not self.gain_radius >= self.res:
+            raise ValueError(f"gain_radius must be >= res = {self.res} m (a window of at least 3x3 cells), got {self.gain_radius}")
         if self.n_candidates is not None and self.n_candidates < 1:
             raise ValueError(f"n_candidates must be >= 1 or None (2 N), got {self.n_candidates}")
         if not 0 <= self.stage < curriculum.N_STAGES:
@@ -435,12 +446,36 @@ class PGFEnv:
             front = frontier.frontier_mask(search.astype(jp.int8)) & ~reserved
         else:
             front = frontier.frontier_mask(bel.team) & ~reserved
+        if cfg.min_gain > 0:
+            # informative frontier, unless fewer such cells are left than there are agents
+            # integer count against the threshold in cells (1e-4 cell of slack for fractions like k / cells)
+            informative = front & (self._open_count(bel) >= cfg.min_gain * self._window_cells - 1e-4)
+            front = jp.where(jp.sum(informative) >= self.n_pursuers, informative, front)
         free = (bel.team == belief.FREE) & ~reserved
         confidence = jp.max(bel.confidence, axis=0)
         # the least recently sensed cells, at least those below `stale_confidence`
         least = jp.min(jp.where(free, confidence, jp.inf))
         stale = free & (confidence < jp.maximum(cfg.stale_confidence, least + 0.1))
         return front | (stale & (jp.sum(front) < self.n_pursuers))
+
+    def _gain(self, bel: belief.BeliefState) -> Float[Array, "h w"]:
+        """Per cell, the fraction of the cells of the (2r+1)^2 window around it (r = `gain_radius`
+        in cells; cells outside the arena count as closed) that no FOV has observed and no ray has
+        found occupied: what a visit there could still add. Counted exactly in int32 (a summed-area
+        table), so the `min_gain` threshold never depends on a device's float rounding."""
+        return self._open_count(bel) / self._window_cells
+
+    @property
+    def _window_cells(self) -> int:
+        return (2 * int(round(self.cfg.gain_radius / self.cfg.res)) + 1) ** 2
+
+    def _open_count(self, bel: belief.BeliefState) -> Int[Array, "h w"]:
+        r = int(round(self.cfg.gain_radius / self.cfg.res))
+        open_ = ((~bel.observed) & (bel.team != belief.OCCUPIED)).astype(jp.int32)
+        table = jp.pad(jp.cumsum(jp.cumsum(jp.pad(open_, r), axis=0), axis=1), ((1, 0), (1, 0)))
+        h, w = open_.shape
+        d = 2 * r + 1
+        return table[d:d + h, d:d + w] - table[:h, d:d + w] - table[d:d + h, :w] + table[:h, :w]
 
     def _allocate(self, bel, xy, heading, requesting, locked_goals, locked):
         cfg = self.cfg

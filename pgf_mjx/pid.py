@@ -10,7 +10,8 @@ proportional control of heading and speed; no learning. The gains are the projec
   the agent's belief map within `avoid_radius` (a repulsive vector, weight falling linearly to 0
   at that radius, times `k_avoid`): A* paths run through the free cells next to obstacles, and a
   robot of radius 0.25 m that follows them exactly scrapes along the surfaces;
-- speed: towards v_max * clip(cos e, min_turn_speed, 1), slowed near static geometry ahead
+- speed: towards v_max * clip(cos e, min_turn_speed, 1) (by default full speed through turns),
+  slowed near static geometry ahead
   (lidar rays within +-45 deg closer than `slow_distance`), and towards 0 once at the sub-goal
   of a sweep or approach (v_guide = 0).
 
@@ -59,10 +60,12 @@ def repulsion(
 class PIDGains:
     k_heading: float = 1.0
     k_speed: float = 1.0
-    min_turn_speed: float = 0.25  # fraction of v_max kept while turning sharply
+    # fraction of v_max kept while turning sharply: 1 = never slow down for a turn (at 1.2 m/s and
+    # 0.6 rad per 0.2 s step the turn radius is 0.4 m); was 0.25 (see the README's coverage section)
+    min_turn_speed: float = 1.0
     slow_distance: float = 0.6  # m: static geometry ahead closer than this slows the robot
     min_slow_speed: float = 0.3  # fraction of v_max kept right in front of an obstacle
-    k_avoid: float = 1.5
+    k_avoid: float = 0.7  # 1.5 touches obstacles less (22 vs 33 contact steps per 260-step 20x20 coverage episode) but covers less (81 vs 83% at 200 steps)
     avoid_radius: float = 0.75  # m
 
 

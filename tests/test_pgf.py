@@ -200,6 +200,10 @@ def test_config_errors_name_the_fix():
         PGFConfig(guidance="straight")
     with pytest.raises(ValueError, match="path_cells"):
         PGFConfig(res=0.1, path_cells=8)
+    with pytest.raises(ValueError, match="min_gain"):
+        PGFConfig(min_gain=1.5)
+    with pytest.raises(ValueError, match="gain_radius"):
+        PGFConfig(gain_radius=0.1)
 
 
 def test_no_guidance_switch_zeroes_the_guidance_slots(rollout):
@@ -256,3 +260,35 @@ def test_auto_reset_starts_a_fresh_layer_after_capture(rollout):
     np.testing.assert_array_equal(np.asarray(s.layer.belief.observed), np.asarray(fresh.layer.belief.observed))
     np.testing.assert_array_equal(np.asarray(s.layer.hfsm.mode), np.asarray(fresh.layer.hfsm.mode))
     assert np.any(np.asarray(s_prev.layer.belief.observed) != np.asarray(s.layer.belief.observed))
+
+
+def test_gain_is_the_open_fraction_of_the_window_around_each_cell(rollout):
+    """`_gain` against a brute-force window count (cells outside the arena count as not open)."""
+    pe = PGFEnv(rollout.pgf.env, PGFConfig(min_gain=0.5, gain_radius=0.5))
+    bel = rollout.at(T, 0).layer.belief
+    gain = np.asarray(pe._gain(bel))
+    open_ = np.asarray((~bel.observed) & (bel.team != belief.OCCUPIED))
+    h, w = open_.shape
+    r = 2  # 0.5 m at res 0.25
+    padded = np.pad(open_, r)
+    want = np.array([[padded[i : i + 2 * r + 1, j : j + 2 * r + 1].mean() for j in range(w)] for i in range(h)])
+    np.testing.assert_allclose(gain, want, atol=1e-6)
+    assert want.min() < 0.5 < want.max()  # the rollout observed some cells and not others
+
+
+def test_min_gain_keeps_only_informative_frontier_cells(rollout):
+    bel = rollout.at(T // 4, 0).layer.belief
+    nobody = jp.zeros((3,), bool)
+    goals = jp.zeros((3, 2))
+    plain = np.asarray(PGFEnv(rollout.pgf.env, PGFConfig(min_gain=0.0))._candidates(bel, goals, nobody))
+    counts = np.asarray(PGFEnv(rollout.pgf.env, PGFConfig(gain_radius=0.5))._open_count(bel))
+    gain = counts / 25.0  # 5x5 windows
+    threshold = float(np.median(gain[plain]))  # about half the frontier passes
+    pe = PGFEnv(rollout.pgf.env, PGFConfig(min_gain=threshold, gain_radius=0.5))
+    cand = np.asarray(pe._candidates(bel, goals, nobody))
+    informative = plain & (gain >= threshold)
+    assert 3 <= informative.sum() < plain.sum()  # the filter bites here
+    np.testing.assert_array_equal(cand, informative)
+    # once every cell is observed nothing is informative: the whole frontier stays a candidate
+    seen = bel.replace(observed=jp.ones_like(bel.observed))
+    np.testing.assert_array_equal(np.asarray(pe._candidates(seen, goals, nobody)), plain)
