@@ -434,8 +434,10 @@ class PGFEnv:
 
     def _candidates(self, bel: belief.BeliefState, owned_goals, owned) -> Bool[Array, "h w"]:
         """Sub-goal candidates: the team map's frontier cells not reserved by a teammate's locked
-        goal (within `lock_radius`); when fewer are left than there are agents (the map is known
-        but the evader keeps moving), the known-free cells the team has not sensed recently join."""
+        goal (within `lock_radius`), and with `min_gain` only the informative ones (`_gain`; all of
+        them when fewer than N are informative); when fewer are left than there are agents (the
+        map is known but the evader keeps moving), the known-free cells the team has not sensed
+        recently join."""
         cfg = self.cfg
         reserved = frontier.reserved_cells(self.shape, cfg.res, owned_goals, owned, cfg.lock_radius)
         if cfg.frontier_map == "observed":

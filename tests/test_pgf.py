@@ -264,16 +264,15 @@ def test_auto_reset_starts_a_fresh_layer_after_capture(rollout):
 
 def test_gain_is_the_open_fraction_of_the_window_around_each_cell(rollout):
     """`_gain` against a brute-force window count (cells outside the arena count as not open)."""
-    pe = PGFEnv(rollout.pgf.env, PGFConfig(min_gain=0.5, gain_radius=0.5))
     bel = rollout.at(T, 0).layer.belief
-    gain = np.asarray(pe._gain(bel))
     open_ = np.asarray((~bel.observed) & (bel.team != belief.OCCUPIED))
     h, w = open_.shape
-    r = 2  # 0.5 m at res 0.25
-    padded = np.pad(open_, r)
-    want = np.array([[padded[i : i + 2 * r + 1, j : j + 2 * r + 1].mean() for j in range(w)] for i in range(h)])
-    np.testing.assert_allclose(gain, want, atol=1e-6)
-    assert want.min() < 0.5 < want.max()  # the rollout observed some cells and not others
+    for radius, r in ((0.5, 2), (2.0, 8)):  # metres, cells at res 0.25
+        gain = np.asarray(PGFEnv(rollout.pgf.env, PGFConfig(gain_radius=radius))._gain(bel))
+        padded = np.pad(open_, r)
+        want = np.array([[padded[i : i + 2 * r + 1, j : j + 2 * r + 1].mean() for j in range(w)] for i in range(h)])
+        np.testing.assert_allclose(gain, want, atol=1e-6)
+        assert want.min() < 0.5 < want.max()  # the rollout observed some cells and not others
 
 
 def test_min_gain_keeps_only_informative_frontier_cells(rollout):
@@ -283,7 +282,7 @@ def test_min_gain_keeps_only_informative_frontier_cells(rollout):
     plain = np.asarray(PGFEnv(rollout.pgf.env, PGFConfig(min_gain=0.0))._candidates(bel, goals, nobody))
     counts = np.asarray(PGFEnv(rollout.pgf.env, PGFConfig(gain_radius=0.5))._open_count(bel))
     gain = counts / 25.0  # 5x5 windows
-    threshold = float(np.median(gain[plain]))  # about half the frontier passes
+    threshold = float(np.sort(gain[plain])[plain.sum() // 2])  # a gain that occurs: about half the frontier passes
     pe = PGFEnv(rollout.pgf.env, PGFConfig(min_gain=threshold, gain_radius=0.5))
     cand = np.asarray(pe._candidates(bel, goals, nobody))
     informative = plain & (gain >= threshold)
