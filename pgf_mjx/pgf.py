@@ -252,6 +252,8 @@ class PGFEnv:
         n = env.n_pursuers
         self.shape = belief.grid_shape(env.cfg.arena_size, cfg.res)
         self.k = 2 * n if cfg.n_candidates is None else cfg.n_candidates
+        self._gain_r = int(round(cfg.gain_radius / cfg.res))  # half-width (cells) of the `_gain` window
+        self._window_cells = (2 * self._gain_r + 1) ** 2
         free = [layout.free_space_grid(env.bank.layout(i), 0.0, cfg.res) for i in range(env.n_layouts)]
         self._free = jp.asarray(np.stack(free))  # (layouts, h, w) true free cells, for coverage
         self._centres = frontier.cell_centres(*self.shape, cfg.res).reshape(*self.shape, 2)  # (h, w, 2) world xy
@@ -467,12 +469,8 @@ class PGFEnv:
         table), so the `min_gain` threshold never depends on a device's float rounding."""
         return self._open_count(bel) / self._window_cells
 
-    @property
-    def _window_cells(self) -> int:
-        return (2 * int(round(self.cfg.gain_radius / self.cfg.res)) + 1) ** 2
-
     def _open_count(self, bel: belief.BeliefState) -> Int[Array, "h w"]:
-        r = int(round(self.cfg.gain_radius / self.cfg.res))
+        r = self._gain_r
         open_ = ((~bel.observed) & (bel.team != belief.OCCUPIED)).astype(jp.int32)
         table = jp.pad(jp.cumsum(jp.cumsum(jp.pad(open_, r), axis=0), axis=1), ((1, 0), (1, 0)))
         h, w = open_.shape
