@@ -44,11 +44,11 @@ def stages(pe) -> dict:
     def allocate(s, a):
         es, h = s.env, s.layer.hfsm
         locked = jp.zeros((n,), bool)
-        return pe._allocate(s.layer.belief, es.pose[:n, :2], es.pose[:n, 2], jp.ones((n,), bool), h.explore_goal, locked)
+        return pe._allocate(s.layer.belief, s.layer.search_age, es.pose[:n, :2], es.pose[:n, 2], jp.ones((n,), bool), h.explore_goal, locked)
 
     def sweep(s, a):
         h = s.layer.hfsm
-        return pe._sweep_target(s.layer.belief, s.env.pose[:n, :2], h.explore_goal, h)
+        return pe._sweep_target(s.layer.belief, s.layer.search_age, s.env.pose[:n, :2], h.explore_goal, h)
 
     def plan_tick(s, a):
         return pe._plan(s.layer, s.env.pose[:n, :2], s.env.pose[:n, 2], jp.int32(0))

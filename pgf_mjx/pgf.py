@@ -9,7 +9,9 @@ pure and unbatched; agents on the leading axis). One step:
 2. sensing updates the belief maps (lidar rays, FOV; `belief.update`), the LKP memory and mode
    (`hfsm.update_target_memory`), then the requesting agents get sub-goals from the allocator
    (`frontier.allocate`, matched jointly) and the Exploration sub-FSM advances; in Local Sweep the
-   sub-goal is the nearest not-yet-observed cell near the locked goal (greedy coverage);
+   sub-goal is the nearest not-yet-searched cell near the locked goal (greedy coverage). A cell
+   is searched once some FOV has covered it; with `search_memory` = m it counts as unsearched
+   again m steps after the last FOV covered it (`Layer.search_age`), because the evader moves;
 3. planning: each agent's distance field to its sub-goal (`astar.distance_field`, exact) is
    recomputed every `replan_every` = k steps, and cached in between. By default (`sync_replan`)
    all envs replan on the same steps (a tick counter carried through auto-resets) and the
@@ -94,6 +96,12 @@ class PGFConfig:
     # the team has already searched, or in small lidar shadows; visiting them adds little coverage
     min_gain: float = 0.85  # 20x20 PID coverage, 16 dev layouts, default gains: steps to 80% 189 (0) / 185 (0.5) / 187 (0.7) / 172 (0.85)
     gain_radius: float = 2.0
+    # re-search (project choice, beyond the paper): the evader moves, so a cell searched long ago
+    # may hide it again. With search_memory = m > 0, a cell not in any FOV for m steps counts as
+    # unsearched again in the gain window, the Local Sweep and the candidates: once the informative
+    # frontier has fewer than N cells, the informative known-free cells join it. 0: searched once,
+    # searched for good (the frontier alone)
+    search_memory: int = 60  # 20x20 PID SR, 32 episodes on 16 dev layouts: 28% (0) / 53% (30) / 38% (45) / 56% (60) / 47% (90, 120)
     guidance: str = "astar"  # "astar", "euclidean" or "none"
     stale_confidence: float = 0.5  # once no frontier is left, free cells below this confidence are searched again
     sweep_radius: float = 2.0
@@ -137,6 +145,8 @@ class PGFConfig:
             raise ValueError(f"min_gain is a fraction of a window's cells, in [0, 1]; got {self.min_gain}")
         if not self.gain_radius >= self.res:
             raise ValueError(f"gain_radius must be >= res = {self.res} m (a window of at least 3x3 cells), got {self.gain_radius}")
+        if self.search_memory < 0:
+            raise ValueError(f"search_memory must be >= 0 steps (0: off), got {self.search_memory}")
         if self.n_candidates is not None and self.n_candidates < 1:
             raise ValueError(f"n_candidates must be >= 1 or None (2 N), got {self.n_candidates}")
         if not 0 <= self.stage < curriculum.N_STAGES:
@@ -165,6 +175,10 @@ class Layer:
     reachable: Bool[Array, " n"]  # a path from the agent's cell to its sub-goal exists
     planned: Bool[Array, " n"]  # `field` holds a plan (False from a fresh episode to its first replan)
     prev_action: Float[Array, "n 2"]
+    search_age: Int[Array, "h w"]  # steps since the team last had the cell in an FOV (capped at SEARCH_AGE_CAP)
+
+
+SEARCH_AGE_CAP = 1 << 20  # "never searched" in `Layer.search_age` (steps; far above any episode)
 
 
 @struct.dataclass
@@ -383,6 +397,7 @@ class PGFEnv:
             waypoint=xy, v_guide=jp.zeros((n, 2)), guide_world=jp.zeros((n, 2)),
             distance=jp.zeros((n,)), reachable=jp.ones((n,), bool), planned=jp.zeros((n,), bool),
             prev_action=jp.zeros((n, 2)),
+            search_age=jp.full(self.shape, SEARCH_AGE_CAP, jp.int32),
         )
 
     def _map_rays(self, es: State) -> Float[Array, "n r"]:
@@ -406,6 +421,7 @@ class PGFEnv:
         n = self.n_pursuers
         xy, heading = es.pose[:n, :2], es.pose[:n, 2]
         bel, seen = self._sense(layer.belief, es)
+        age = jp.where(jp.any(seen, axis=0), 0, jp.minimum(layer.search_age + 1, SEARCH_AGE_CAP))
         visible = es.sensors.target_visible & (not cfg.search_only)
         h = hfsm.update_target_memory(layer.hfsm, xy, visible, es.pose[n, :2], cfg.hfsm)
         margin = layout.ROBOT_RADIUS  # led sub-goals stay inside the arena
@@ -422,25 +438,27 @@ class PGFEnv:
             requesting = requesting & (tick % cfg.replan_every == 0)
         goals, got = _gated(
             jp.any(requesting),
-            lambda: self._allocate(bel, xy, heading, requesting, h.explore_goal, locked),
+            lambda: self._allocate(bel, age, xy, heading, requesting, h.explore_goal, locked),
             (h.explore_goal, jp.zeros_like(requesting)),
         )
-        sweep_goal, sweep_left = self._sweep_target(bel, xy, h.explore_goal, layer.hfsm)
+        sweep_goal, sweep_left = self._sweep_target(bel, age, xy, h.explore_goal, layer.hfsm)
         h = hfsm.update_exploration(h, xy, goals, got, ~sweep_left, cfg.hfsm)
         sweeping = (h.mode == hfsm.EXPLORATION) & (h.phase == hfsm.SWEEP)
         waiting = (h.mode == hfsm.EXPLORATION) & (h.phase == hfsm.ASSIGN)  # nothing granted
         subgoal = jp.where(sweeping[:, None], sweep_goal, h.subgoal)
         h = h.replace(subgoal=jp.where(waiting[:, None], xy, subgoal))
-        layer = layer.replace(belief=bel, hfsm=h)
+        layer = layer.replace(belief=bel, hfsm=h, search_age=age)
         return self._plan(layer, xy, heading, tick), seen
 
-    def _candidates(self, bel: belief.BeliefState, owned_goals, owned) -> Bool[Array, "h w"]:
+    def _candidates(self, bel: belief.BeliefState, age, owned_goals, owned) -> Bool[Array, "h w"]:
         """Sub-goal candidates: the team map's frontier cells not reserved by a teammate's locked
-        goal (within `lock_radius`), and with `min_gain` only the informative ones (`_gain`; all of
-        them when fewer than N are informative); when fewer are left than there are agents (the
-        map is known but the evader keeps moving), the known-free cells the team has not sensed
-        recently join."""
+        goal (within `lock_radius`), and with `min_gain` only the informative ones (`_gain`); with
+        `search_memory`, when fewer than N frontier cells are informative the informative known-free
+        cells join them (re-search); when still fewer than N are informative, the whole frontier;
+        when fewer are left than there are agents (the map is known but the evader keeps moving),
+        the known-free cells the team has not sensed recently join."""
         cfg = self.cfg
+        n = self.n_pursuers
         reserved = frontier.reserved_cells(self.shape, cfg.res, owned_goals, owned, cfg.lock_radius)
         if cfg.frontier_map == "observed":
             # the edge of the searched region: observed cells next to unobserved ones that no ray
@@ -450,36 +468,46 @@ class PGFEnv:
             front = frontier.frontier_mask(search.astype(jp.int8)) & ~reserved
         else:
             front = frontier.frontier_mask(bel.team) & ~reserved
-        if cfg.min_gain > 0:
-            # informative frontier, unless fewer such cells are left than there are agents
-            # integer count against the threshold in cells (1e-4 cell of slack for fractions like k / cells)
-            informative = front & (self._open_count(bel) >= cfg.min_gain * self._window_cells - 1e-4)
-            front = jp.where(jp.sum(informative) >= self.n_pursuers, informative, front)
         free = (bel.team == belief.FREE) & ~reserved
+        if cfg.min_gain > 0:
+            # integer count against the threshold in cells (1e-4 cell of slack for fractions like k / cells)
+            rich = self._open_count(bel, age) >= cfg.min_gain * self._window_cells - 1e-4
+            informative = front & rich
+            if cfg.search_memory > 0:
+                informative = jp.where(jp.sum(informative) >= n, informative, informative | (free & rich))
+            front = jp.where(jp.sum(informative) >= n, informative, front)
         confidence = jp.max(bel.confidence, axis=0)
         # the least recently sensed cells, at least those below `stale_confidence`
         least = jp.min(jp.where(free, confidence, jp.inf))
         stale = free & (confidence < jp.maximum(cfg.stale_confidence, least + 0.1))
-        return front | (stale & (jp.sum(front) < self.n_pursuers))
+        return front | (stale & (jp.sum(front) < n))
 
-    def _gain(self, bel: belief.BeliefState) -> Float[Array, "h w"]:
+    def _unsearched(self, bel: belief.BeliefState, age: Int[Array, "h w"]) -> Bool[Array, "h w"]:
+        """Cells a visit could still search: never in an FOV, or (with `search_memory`) not for
+        `search_memory` steps."""
+        if self.cfg.search_memory > 0:
+            return (~bel.observed) | (age >= self.cfg.search_memory)
+        return ~bel.observed
+
+    def _gain(self, bel: belief.BeliefState, age: Int[Array, "h w"]) -> Float[Array, "h w"]:
         """Per cell, the fraction of the cells of the (2r+1)^2 window around it (r = `gain_radius`
-        in cells; cells outside the arena count as closed) that no FOV has observed and no ray has
-        found occupied: what a visit there could still add. Counted exactly in int32 (a summed-area
-        table), so the `min_gain` threshold never depends on a device's float rounding."""
-        return self._open_count(bel) / self._window_cells
+        in cells; cells outside the arena count as closed) that are unsearched (`_unsearched`) and
+        not found occupied by any ray: what a visit there could still add. Counted exactly in
+        int32 (a summed-area table), so the `min_gain` threshold never depends on a device's float
+        rounding."""
+        return self._open_count(bel, age) / self._window_cells
 
-    def _open_count(self, bel: belief.BeliefState) -> Int[Array, "h w"]:
+    def _open_count(self, bel: belief.BeliefState, age: Int[Array, "h w"]) -> Int[Array, "h w"]:
         r = self._gain_r
-        open_ = ((~bel.observed) & (bel.team != belief.OCCUPIED)).astype(jp.int32)
+        open_ = (self._unsearched(bel, age) & (bel.team != belief.OCCUPIED)).astype(jp.int32)
         table = jp.pad(jp.cumsum(jp.cumsum(jp.pad(open_, r), axis=0), axis=1), ((1, 0), (1, 0)))
         h, w = open_.shape
         d = 2 * r + 1
         return table[d:d + h, d:d + w] - table[:h, d:d + w] - table[d:d + h, :w] + table[:h, :w]
 
-    def _allocate(self, bel, xy, heading, requesting, locked_goals, locked):
+    def _allocate(self, bel, age, xy, heading, requesting, locked_goals, locked):
         cfg = self.cfg
-        cand = self._candidates(bel, locked_goals, locked & ~requesting)
+        cand = self._candidates(bel, age, locked_goals, locked & ~requesting)
         if cfg.allocator == "dfa":
             return frontier.allocate(
                 bel.team, cfg.res, xy, heading, requesting, locked_goals, locked, self.k,
@@ -498,16 +526,16 @@ class PGFEnv:
         d2 = jp.sum((centres[None] - xy[:, None]) ** 2, axis=-1)
         return centres[jp.argmin(jp.where(flat, d2, jp.inf), axis=-1)], jp.any(flat, axis=-1)
 
-    def _sweep_target(self, bel, xy, goal, prev: hfsm.HFSMState):
+    def _sweep_target(self, bel, age, xy, goal, prev: hfsm.HFSMState):
         """Greedy Local Sweep: the nearest cell within `sweep_radius` of the locked goal that a ray
         has shown free, away from the obstacles found (not within `sweep_clearance` cells of an
-        occupied one), and that no FOV has observed yet; kept until it is observed. Also returns
+        occupied one), and that is unsearched (`_unsearched`); kept until it is searched. Also returns
         whether any such cell is left. (Unobserved cells of unknown occupancy are not swept: they
         include the insides of obstacles; cells hugging obstacles made the sweeping robots scrape
         along them.)"""
         cfg = self.cfg
         clear = ~_grow(bel.team == belief.OCCUPIED, cfg.sweep_clearance)
-        left = (~bel.observed) & (bel.team == belief.FREE) & clear
+        left = self._unsearched(bel, age) & (bel.team == belief.FREE) & clear
         centres = self._centres
         near_goal = jp.sum((centres[None] - goal[:, None, None]) ** 2, axis=-1) < cfg.sweep_radius**2
         nearest, any_left = self._nearest(left[None] & near_goal, xy)

@@ -10,6 +10,7 @@ import pytest
 
 from pgf_mjx import astar, belief, curriculum, hfsm, observation, pid
 from pgf_mjx.grid import cell_of
+from pgf_mjx import pgf
 from pgf_mjx.pgf import PGFConfig, PGFEnv, make_pgf_config
 
 T = 40  # steps of the shared rollout
@@ -204,6 +205,8 @@ def test_config_errors_name_the_fix():
         PGFConfig(min_gain=1.5)
     with pytest.raises(ValueError, match="gain_radius"):
         PGFConfig(gain_radius=0.1)
+    with pytest.raises(ValueError, match="search_memory"):
+        PGFConfig(search_memory=-1)
 
 
 def test_no_guidance_switch_zeroes_the_guidance_slots(rollout):
@@ -264,30 +267,93 @@ def test_auto_reset_starts_a_fresh_layer_after_capture(rollout):
 
 def test_gain_is_the_open_fraction_of_the_window_around_each_cell(rollout):
     """`_gain` against a brute-force window count (cells outside the arena count as not open)."""
-    bel = rollout.at(T, 0).layer.belief
+    layer = rollout.at(T, 0).layer
+    bel, age = layer.belief, layer.search_age
     open_ = np.asarray((~bel.observed) & (bel.team != belief.OCCUPIED))
     h, w = open_.shape
     for radius, r in ((0.5, 2), (2.0, 8)):  # metres, cells at res 0.25
-        gain = np.asarray(PGFEnv(rollout.pgf.env, PGFConfig(gain_radius=radius))._gain(bel))
+        gain = np.asarray(PGFEnv(rollout.pgf.env, PGFConfig(gain_radius=radius))._gain(bel, age))
         padded = np.pad(open_, r)
         want = np.array([[padded[i : i + 2 * r + 1, j : j + 2 * r + 1].mean() for j in range(w)] for i in range(h)])
         np.testing.assert_allclose(gain, want, atol=1e-6)
         assert want.min() < 0.5 < want.max()  # the rollout observed some cells and not others
+    # with re-search, cells last searched `search_memory` steps ago or more count as open again
+    old = np.zeros((h, w), np.int32)
+    old[:, : w // 3] = 60
+    old[np.asarray(~bel.observed)] = pgf.SEARCH_AGE_CAP
+    open_ = np.asarray(bel.team != belief.OCCUPIED) & (old >= 60)
+    gain = np.asarray(PGFEnv(rollout.pgf.env, PGFConfig(gain_radius=0.5, search_memory=60))._gain(bel, jp.asarray(old)))
+    padded = np.pad(open_, 2)
+    want = np.array([[padded[i : i + 5, j : j + 5].mean() for j in range(w)] for i in range(h)])
+    np.testing.assert_allclose(gain, want, atol=1e-6)
+    assert (want[:, : w // 3 - 2] > 0).mean() > 0.9  # the old strip is open again
 
 
 def test_min_gain_keeps_only_informative_frontier_cells(rollout):
-    bel = rollout.at(T // 4, 0).layer.belief
+    layer = rollout.at(T // 4, 0).layer
+    bel, age = layer.belief, layer.search_age
     nobody = jp.zeros((3,), bool)
     goals = jp.zeros((3, 2))
-    plain = np.asarray(PGFEnv(rollout.pgf.env, PGFConfig(min_gain=0.0))._candidates(bel, goals, nobody))
-    counts = np.asarray(PGFEnv(rollout.pgf.env, PGFConfig(gain_radius=0.5))._open_count(bel))
+    plain = np.asarray(PGFEnv(rollout.pgf.env, PGFConfig(min_gain=0.0))._candidates(bel, age, goals, nobody))
+    counts = np.asarray(PGFEnv(rollout.pgf.env, PGFConfig(gain_radius=0.5))._open_count(bel, age))
     gain = counts / 25.0  # 5x5 windows
     threshold = float(np.sort(gain[plain])[plain.sum() // 2])  # a gain that occurs: about half the frontier passes
     pe = PGFEnv(rollout.pgf.env, PGFConfig(min_gain=threshold, gain_radius=0.5))
-    cand = np.asarray(pe._candidates(bel, goals, nobody))
+    cand = np.asarray(pe._candidates(bel, age, goals, nobody))
     informative = plain & (gain >= threshold)
     assert 3 <= informative.sum() < plain.sum()  # the filter bites here
     np.testing.assert_array_equal(cand, informative)
-    # once every cell is observed nothing is informative: the whole frontier stays a candidate
+    # once every cell is observed (just now) nothing is informative: the whole frontier stays a candidate
     seen = bel.replace(observed=jp.ones_like(bel.observed))
-    np.testing.assert_array_equal(np.asarray(pe._candidates(seen, goals, nobody)), plain)
+    np.testing.assert_array_equal(np.asarray(pe._candidates(seen, jp.zeros_like(age), goals, nobody)), plain)
+
+
+def test_search_age_counts_steps_since_the_cell_was_last_in_an_fov(rollout):
+    """Layer.search_age against its recurrence: 0 on the cells some FOV covered this step (the
+    step's masks recomputed from the previous belief), previous age + 1 elsewhere."""
+    pe = rollout.pgf
+    checked = 0
+    for b in range(B):
+        for t in range(2, T + 1):
+            prev, cur = rollout.at(t - 1, b), rollout.at(t, b)
+            if int(cur.env.step) != int(prev.env.step) + 1:
+                continue  # an auto-reset between the two
+            _, seen = pe._sense(prev.layer.belief, cur.env)
+            seen = np.asarray(seen).any(0)
+            want = np.where(seen, 0, np.asarray(prev.layer.search_age) + 1)
+            np.testing.assert_array_equal(np.asarray(cur.layer.search_age), np.minimum(want, pgf.SEARCH_AGE_CAP))
+            checked += 1
+    assert checked >= T
+    age = np.asarray(rollout.at(T, 0).layer.search_age)
+    assert (age == 0).any() and ((age > 0) & (age < pgf.SEARCH_AGE_CAP)).any() and (age == pgf.SEARCH_AGE_CAP).any()
+
+
+def test_search_memory_re_searches_cells_not_seen_for_that_long(rollout):
+    """With every cell observed the frontier has no informative cell; with `search_memory` the
+    known-free cells whose window is mostly unsearched-for-that-long become the candidates, and
+    the Local Sweep targets those cells too."""
+    layer = rollout.at(T, 0).layer
+    bel = layer.belief.replace(observed=jp.ones_like(layer.belief.observed))
+    h, w = bel.observed.shape
+    old = np.zeros((h, w), np.int32)
+    old[: h // 2, : w // 2] = 100  # a quadrant last searched 100 steps ago, the rest just now
+    age = jp.asarray(old)
+    nobody, goals = jp.zeros((3,), bool), jp.zeros((3, 2))
+    plain = np.asarray(PGFEnv(pe_env := rollout.pgf.env, PGFConfig(search_memory=0))._candidates(bel, age, goals, nobody))
+    pe = PGFEnv(pe_env, PGFConfig(search_memory=50))
+    cand = np.asarray(pe._candidates(bel, age, goals, nobody))
+    counts = np.asarray(pe._open_count(bel, age))
+    free = np.asarray(bel.team) == belief.FREE
+    rich = counts >= pe.cfg.min_gain * pe._window_cells - 1e-4
+    np.testing.assert_array_equal(cand, free & rich)
+    assert cand.sum() >= 3 and not cand[h // 2 :, :].any() and not cand[:, w // 2 :].any()
+    assert (plain != cand).any()  # without re-search: the whole (uninformative) frontier
+    # a memory longer than the quadrant's age: nothing is re-searched, the frontier comes back
+    longer = PGFEnv(pe_env, PGFConfig(search_memory=101))
+    np.testing.assert_array_equal(np.asarray(longer._candidates(bel, age, goals, nobody)), plain)
+    # the Local Sweep around a goal in the old quadrant targets an unsearched free cell there
+    xy = jp.full((3, 2), 2.0)
+    goal, left = pe._sweep_target(bel, age, xy, xy, layer.hfsm.replace(mode=jp.zeros((3,), jp.int32)))
+    assert np.asarray(left).all()
+    c = np.asarray(cell_of(goal, pe.cfg.res, pe.shape))
+    assert (old[c[:, 0], c[:, 1]] >= 50).all() and free[c[:, 0], c[:, 1]].all()
