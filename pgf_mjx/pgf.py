@@ -99,7 +99,8 @@ class PGFConfig:
     # re-search (project choice, beyond the paper): the evader moves, so a cell searched long ago
     # may hide it again. With search_memory = m > 0, a cell not in any FOV for m steps counts as
     # unsearched again in the gain window, the Local Sweep and the candidates: once the informative
-    # frontier has fewer than N cells, the informative known-free cells join it. 0: searched once,
+    # frontier has fewer than N cells, the informative known-free cells join it (with min_gain = 0
+    # there is no gain window, and re-search only shapes the Local Sweep). 0: searched once,
     # searched for good (the frontier alone)
     search_memory: int = 60  # 20x20 PID SR, 32 episodes on 16 dev layouts: 28% (0) / 53% (30) / 38% (45) / 56% (60) / 47% (90, 120)
     guidance: str = "astar"  # "astar", "euclidean" or "none"

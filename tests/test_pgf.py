@@ -262,6 +262,7 @@ def test_auto_reset_starts_a_fresh_layer_after_capture(rollout):
     np.testing.assert_array_equal(np.asarray(s.layer.belief.belief), np.asarray(fresh.layer.belief.belief))
     np.testing.assert_array_equal(np.asarray(s.layer.belief.observed), np.asarray(fresh.layer.belief.observed))
     np.testing.assert_array_equal(np.asarray(s.layer.hfsm.mode), np.asarray(fresh.layer.hfsm.mode))
+    np.testing.assert_array_equal(np.asarray(s.layer.search_age), np.asarray(fresh.layer.search_age))
     assert np.any(np.asarray(s_prev.layer.belief.observed) != np.asarray(s.layer.belief.observed))
 
 
@@ -280,6 +281,7 @@ def test_gain_is_the_open_fraction_of_the_window_around_each_cell(rollout):
     # with re-search, cells last searched `search_memory` steps ago or more count as open again
     old = np.zeros((h, w), np.int32)
     old[:, : w // 3] = 60
+    old[:, w // 3 : 2 * w // 3] = 59  # one step short: still searched
     old[np.asarray(~bel.observed)] = pgf.SEARCH_AGE_CAP
     open_ = np.asarray(bel.team != belief.OCCUPIED) & (old >= 60)
     gain = np.asarray(PGFEnv(rollout.pgf.env, PGFConfig(gain_radius=0.5, search_memory=60))._gain(bel, jp.asarray(old)))
@@ -351,6 +353,14 @@ def test_search_memory_re_searches_cells_not_seen_for_that_long(rollout):
     # a memory longer than the quadrant's age: nothing is re-searched, the frontier comes back
     longer = PGFEnv(pe_env, PGFConfig(search_memory=101))
     np.testing.assert_array_equal(np.asarray(longer._candidates(bel, age, goals, nobody)), plain)
+    # while the frontier still has N informative cells, old free cells do not join it
+    real = rollout.at(1, 0).layer.belief  # early: most of the frontier is informative
+    aged = jp.asarray(np.where(np.asarray(real.observed), old, pgf.SEARCH_AGE_CAP))
+    raw = np.asarray(PGFEnv(pe_env, PGFConfig(min_gain=0.0))._candidates(real, aged, goals, nobody))
+    rich = np.asarray(pe._open_count(real, aged)) >= pe.cfg.min_gain * pe._window_cells - 1e-4
+    free = np.asarray(real.team) == belief.FREE
+    assert (raw & rich).sum() >= 3 and (free & rich & ~raw).any()  # old free cells that must stay out
+    np.testing.assert_array_equal(np.asarray(pe._candidates(real, aged, goals, nobody)), raw & rich)
     # the Local Sweep around a goal in the old quadrant targets an unsearched free cell there
     xy = jp.full((3, 2), 2.0)
     goal, left = pe._sweep_target(bel, age, xy, xy, layer.hfsm.replace(mode=jp.zeros((3,), jp.int32)))
