@@ -3,12 +3,16 @@ comparison (PGF allocation, w/o Angle Suppression, Greedy, Random), no learning 
 
     python -m pgf_mjx.rule_eval --sizes 10 15 20 --episodes 200 --layouts 50 --coverage-episodes 64 --out results
     python -m pgf_mjx.rule_eval --sizes --coverage-sizes 10 15 20 --coverage-episodes 64 --out results   # coverage only
+    python -m pgf_mjx.rule_eval --sizes 20 --episodes 32 --layouts 16 --layout-set dev --seed 7 \
+        --coverage-episodes 0 --pgf search_memory=0 --out /tmp/screen   # a screen on dev layouts
 
 Episodes: on 15x15 and 20x20, episode i uses evaluation layout i mod L (L = --layouts, seeds
 `layout.EVAL_SEED_OFFSET + j`) and its precomputed spawn configuration (i div L); on 10x10 the
 fixed training map with spawn configuration i mod 64; headings from the seed. Evaluation settings:
 curriculum stage 5 (R_fov 2.0 m, evader 1.3 m/s), T_max 512. Every method sees the same starts.
-Coverage runs ignore the evader (`PGFConfig.search_only`, capture off) for the full 512 steps and
+`--layout-set dev` draws the 15/20 m layouts from the training (dev) seeds instead, for choosing
+settings without touching the evaluation layouts; `--pgf KEY=VALUE` overrides `PGFConfig` fields
+for every run of the call. Coverage runs ignore the evader (`PGFConfig.search_only`, capture off) for the full 512 steps and
 report the team's observed fraction of free cells per step.
 """
 
@@ -157,8 +161,19 @@ def main(argv=None) -> None:
     p.add_argument("--coverage-methods", nargs="+", default=list(COVERAGE_METHODS), choices=COVERAGE_METHODS)
     p.add_argument("--steps", type=int, default=512)
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--layout-set", default="eval", choices=["eval", "dev"],
+                   help="15/20 m layouts: evaluation seeds, or dev (training) seeds for screening settings")
+    p.add_argument("--pgf", nargs="*", default=[], metavar="KEY=VALUE", help="PGFConfig overrides for every run")
     p.add_argument("--out", default="results")
     args = p.parse_args(argv)
+    from pgf_mjx.bench import _parse_overrides
+    from pgf_mjx.pgf import make_pgf_config
+
+    args.pgf = _parse_overrides(args.pgf)
+    try:
+        make_pgf_config(**args.pgf)
+    except (TypeError, ValueError) as e:
+        p.error(f"--pgf: {e}")
     os.environ.setdefault("XLA_FLAGS", "--xla_cpu_enable_concurrency_optimized_scheduler=false")
     import jax
     import numpy as np
@@ -170,7 +185,7 @@ def main(argv=None) -> None:
     rows = []
     for size in args.sizes:
         t0 = time.perf_counter()
-        pe = make_envs(size, args.layouts, {})
+        pe = make_envs(size, args.layouts, args.pgf, {"layout_set": args.layout_set})
         res = run(pe, "pid", args.episodes, args.seed, args.steps)
         row = {"method": "PID (Rule)", "size": size, **summarise(res["captured"], res["steps"], res["collisions"]),
                "paper_sr": PAPER_PID[size][0], "paper_steps": PAPER_PID[size][1],
@@ -203,8 +218,8 @@ def coverage(size: int, args, out: Path, meta: dict) -> None:
 
     curves = {}
     for method in args.coverage_methods:
-        pe = make_envs(size, args.coverage_layouts, {**coverage_config(method), "search_only": True},
-                       {"capture_radius": 0.0})
+        pe = make_envs(size, args.coverage_layouts, {**args.pgf, **coverage_config(method), "search_only": True},
+                       {"capture_radius": 0.0, "layout_set": args.layout_set})
         res = run(pe, method, args.coverage_episodes, args.seed, args.steps)
         curves[method] = res["coverage"].mean(axis=0)
         with open(out / f"coverage_{size}.csv", "w", newline="") as f:

@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from pgf_mjx import rule_eval
 from pgf_mjx.rule_eval import summarise, wilson
 
 
@@ -29,3 +30,12 @@ def test_summary_of_hand_made_episodes():
 def test_summary_without_successes_has_no_steps():
     s = summarise(np.zeros(4, bool), np.full(4, 512), np.zeros(4, int))
     assert s["sr"] == 0.0 and s["mean_steps"] is None and s["median_steps"] is None
+
+
+def test_bad_pgf_override_is_a_clear_cli_error(capsys):
+    with pytest.raises(SystemExit):
+        rule_eval.main(["--sizes", "--coverage-episodes", "0", "--pgf", "search_memry=60"])
+    assert "search_memry" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        rule_eval.main(["--sizes", "--coverage-episodes", "0", "--pgf", "search_memory=-1"])
+    assert "search_memory must be >= 0" in capsys.readouterr().err
