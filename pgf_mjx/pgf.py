@@ -471,8 +471,7 @@ class PGFEnv:
             front = frontier.frontier_mask(bel.team) & ~reserved
         free = (bel.team == belief.FREE) & ~reserved
         if cfg.min_gain > 0:
-            # integer count against the threshold in cells (1e-4 cell of slack for fractions like k / cells)
-            rich = self._open_count(bel, age) >= cfg.min_gain * self._window_cells - 1e-4
+            rich = self._rich(bel, age)
             informative = front & rich
             if cfg.search_memory > 0:
                 informative = jp.where(jp.sum(informative) >= n, informative, informative | (free & rich))
@@ -497,6 +496,11 @@ class PGFEnv:
         int32 (a summed-area table), so the `min_gain` threshold never depends on a device's float
         rounding."""
         return self._open_count(bel, age) / self._window_cells
+
+    def _rich(self, bel: belief.BeliefState, age: Int[Array, "h w"]) -> Bool[Array, "h w"]:
+        """Cells whose `_gain` reaches `min_gain`: the integer count against the threshold in cells
+        (1e-4 cell of slack for fractions like k / cells)."""
+        return self._open_count(bel, age) >= self.cfg.min_gain * self._window_cells - 1e-4
 
     def _open_count(self, bel: belief.BeliefState, age: Int[Array, "h w"]) -> Int[Array, "h w"]:
         r = self._gain_r

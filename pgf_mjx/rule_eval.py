@@ -12,8 +12,8 @@ fixed training map with spawn configuration i mod 64; headings from the seed. Ev
 curriculum stage 5 (R_fov 2.0 m, evader 1.3 m/s), T_max 512. Every method sees the same starts.
 `--layout-set dev` draws the 15/20 m layouts from the training (dev) seeds instead, for choosing
 settings without touching the evaluation layouts; `--pgf KEY=VALUE` overrides `PGFConfig` fields
-for every run of the call. Coverage runs ignore the evader (`PGFConfig.search_only`, capture off) for the full 512 steps and
-report the team's observed fraction of free cells per step.
+for every run of the call. Coverage runs ignore the evader (`PGFConfig.search_only`, capture off)
+for the full 512 steps and report the team's observed fraction of free cells per step.
 """
 
 from __future__ import annotations

@@ -344,10 +344,8 @@ def test_search_memory_re_searches_cells_not_seen_for_that_long(rollout):
     plain = np.asarray(PGFEnv(pe_env := rollout.pgf.env, PGFConfig(search_memory=0))._candidates(bel, age, goals, nobody))
     pe = PGFEnv(pe_env, PGFConfig(search_memory=50))
     cand = np.asarray(pe._candidates(bel, age, goals, nobody))
-    counts = np.asarray(pe._open_count(bel, age))
     free = np.asarray(bel.team) == belief.FREE
-    rich = counts >= pe.cfg.min_gain * pe._window_cells - 1e-4
-    np.testing.assert_array_equal(cand, free & rich)
+    np.testing.assert_array_equal(cand, free & np.asarray(pe._rich(bel, age)))
     assert cand.sum() >= 3 and not cand[h // 2 :, :].any() and not cand[:, w // 2 :].any()
     assert (plain != cand).any()  # without re-search: the whole (uninformative) frontier
     # a memory longer than the quadrant's age: nothing is re-searched, the frontier comes back
@@ -357,10 +355,10 @@ def test_search_memory_re_searches_cells_not_seen_for_that_long(rollout):
     real = rollout.at(1, 0).layer.belief  # early: most of the frontier is informative
     aged = jp.asarray(np.where(np.asarray(real.observed), old, pgf.SEARCH_AGE_CAP))
     raw = np.asarray(PGFEnv(pe_env, PGFConfig(min_gain=0.0))._candidates(real, aged, goals, nobody))
-    rich = np.asarray(pe._open_count(real, aged)) >= pe.cfg.min_gain * pe._window_cells - 1e-4
-    free = np.asarray(real.team) == belief.FREE
-    assert (raw & rich).sum() >= 3 and (free & rich & ~raw).any()  # old free cells that must stay out
-    np.testing.assert_array_equal(np.asarray(pe._candidates(real, aged, goals, nobody)), raw & rich)
+    rich_early = np.asarray(pe._rich(real, aged))
+    free_early = np.asarray(real.team) == belief.FREE
+    assert (raw & rich_early).sum() >= 3 and (free_early & rich_early & ~raw).any()  # old free cells that must stay out
+    np.testing.assert_array_equal(np.asarray(pe._candidates(real, aged, goals, nobody)), raw & rich_early)
     # the Local Sweep around a goal in the old quadrant targets an unsearched free cell there
     xy = jp.full((3, 2), 2.0)
     goal, left = pe._sweep_target(bel, age, xy, xy, layer.hfsm.replace(mode=jp.zeros((3,), jp.int32)))
