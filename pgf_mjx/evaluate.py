@@ -3,6 +3,7 @@
     python -m pgf_mjx.evaluate --methods all --sizes 10 15 20 --episodes 200 --out results/eval
     python -m pgf_mjx.evaluate --methods pgf_mappo --policy pgf_mappo=runs/table1/pgf_mappo   # another checkpoint
     python -m pgf_mjx.evaluate --methods all mine --policy mine=runs/mine   # an extra row
+    python -m pgf_mjx.evaluate --methods pgf_mappo pid --sizes 20 --layout-set dev   # choose on dev layouts
 
 Frozen before any evaluation: the evader and the settings of curriculum stage 5 (R_fov 2.0 m,
 evader 1.3 m/s), T_max 512; the starts of `rule_eval.starts` (10x10: the fixed training map with
@@ -157,23 +158,24 @@ class Evaluator:
     """Runs methods on one size's starts, compiling one rollout per PGF switch setting (kept for
     the process: evaluations of the same shapes reuse it)."""
 
-    def __init__(self, size: int, episodes: int, layouts: int, steps: int, seed: int):
+    def __init__(self, size: int, episodes: int, layouts: int, steps: int, seed: int, layout_set: str = "eval"):
         import jax
 
         from pgf_mjx import rule_eval
 
         self.size, self.episodes, self.layouts, self.steps, self.seed = size, episodes, layouts, steps, seed
-        probe = rule_eval.make_envs(size, layouts, {})
+        self.layout_set = layout_set
+        probe = rule_eval.make_envs(size, layouts, {}, {"layout_set": layout_set})
         self.lay, self.pose = rule_eval.starts(probe, episodes, seed)
         self.keys = jax.random.split(jax.random.PRNGKey(seed + 1), episodes)
 
     def _fn(self, switches: dict, nets):
         from pgf_mjx import rule_eval
 
-        key = (self.size, self.layouts, self.episodes, self.steps, tuple(sorted(switches.items())),
+        key = (self.size, self.layouts, self.layout_set, self.episodes, self.steps, tuple(sorted(switches.items())),
                None if nets is None else (nets.obs_size, repr(nets.module)))
         if key not in _COMPILED:
-            pe = rule_eval.make_envs(self.size, self.layouts, switches)
+            pe = rule_eval.make_envs(self.size, self.layouts, switches, {"layout_set": self.layout_set})
             make = make_rule_rollout(pe, self.episodes, self.steps) if nets is None else \
                 make_policy_rollout(pe, nets, self.episodes, self.steps)
             _COMPILED[key] = (pe, make, {})
@@ -217,8 +219,10 @@ def method_setup(name: str, checkpoints: str, policies: dict[str, str]):
 
 def evaluate(methods: list[str], sizes: list[int], episodes: int, layouts: int = 50, steps: int = 512,
              seed: int = 0, checkpoints: str = "checkpoints", policies: dict[str, str] | None = None,
-             on_row=None) -> tuple[list[dict], list[dict]]:
-    """(Table I rows, per-episode records) of `methods` x `sizes`; `on_row(row, records)` after each."""
+             on_row=None, layout_set: str = "eval") -> tuple[list[dict], list[dict]]:
+    """(Table I rows, per-episode records) of `methods` x `sizes`; `on_row(row, records)` after each.
+    `layout_set` "dev" draws the 15/20 m layouts from the training (dev) seeds: for choosing
+    between policies without touching the evaluation layouts."""
     from pgf_mjx import rule_eval
 
     policies = policies or {}
@@ -226,7 +230,7 @@ def evaluate(methods: list[str], sizes: list[int], episodes: int, layouts: int =
     setups = {m: method_setup(m, checkpoints, policies) for m in methods}
     rows, records = [], []
     for size in sizes:
-        ev = Evaluator(size, episodes, layouts, steps, seed)
+        ev = Evaluator(size, episodes, layouts, steps, seed, layout_set)
         for m in methods:
             switches, policy = setups[m]
             res = ev.run(switches, policy)
@@ -328,6 +332,9 @@ def main(argv=None) -> None:
     p.add_argument("--layouts", type=int, default=50, help="evaluation layouts per dense size")
     p.add_argument("--steps", type=int, default=512, help="T_max")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--layout-set", default="eval", choices=["eval", "dev"],
+                   help="dev: 15/20 m layouts from the training (dev) seeds, for choosing between policies "
+                        "without touching the evaluation layouts (not Table I)")
     p.add_argument("--checkpoints", default="checkpoints", help="folder holding one policy folder per learned method")
     p.add_argument("--policy", action="append", default=[], metavar="NAME=DIR",
                    help="use DIR as the policy of method (or checkpoint folder) NAME; another NAME adds a row "
@@ -367,7 +374,8 @@ def main(argv=None) -> None:
               flush=True)
 
     t0 = time.perf_counter()
-    evaluate(methods, args.sizes, args.episodes, args.layouts, args.steps, args.seed, args.checkpoints, policies, on_row)
+    evaluate(methods, args.sizes, args.episodes, args.layouts, args.steps, args.seed, args.checkpoints, policies, on_row,
+             args.layout_set)
     total = time.perf_counter() - t0
     print(table_markdown(rows, f"{args.episodes} episodes per cell ({device})"))
     print(f"total {total:.1f} s; compile {sum(r['compile_s'] for r in rows):.1f} s; "

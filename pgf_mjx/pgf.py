@@ -155,8 +155,17 @@ class PGFConfig:
 
 
 def make_pgf_config(**overrides: Any) -> PGFConfig:
-    """`PGFConfig` with overrides; unknown keys fail with the list of valid ones."""
-    return PGFConfig(**_checked(PGFConfig, overrides))
+    """`PGFConfig` with overrides; unknown keys fail with the list of valid ones. A dotted key
+    `hfsm.NAME` or `reward.NAME` sets one field of the nested config (e.g. from the command line:
+    `--pgf hfsm.flank_distance=0`)."""
+    flat = {k: v for k, v in overrides.items() if "." not in k}
+    for key in overrides.keys() - flat.keys():
+        outer, inner = key.split(".", 1)
+        if outer not in ("hfsm", "reward"):
+            raise ValueError(f"dotted PGFConfig key {key!r}: only hfsm.NAME and reward.NAME are nested configs")
+        base = flat.get(outer, getattr(PGFConfig, outer))
+        flat[outer] = dataclasses.replace(base, **_checked(type(base), {inner: overrides[key]}))
+    return PGFConfig(**_checked(PGFConfig, flat))
 
 
 @struct.dataclass

@@ -67,6 +67,17 @@ def test_evaluation_is_deterministic_and_shares_starts():
     assert evaluate.starts_digest(other.lay, other.pose, other.keys) != rows[0]["starts"]
 
 
+def test_dev_layout_set_gives_other_dense_layouts_than_evaluation():
+    """`--layout-set dev` (choosing between policies) draws the dense layouts from the training
+    seeds: other obstacles and spawns than the evaluation layouts, with the same headings and keys."""
+    ev, dev = (evaluate.Evaluator(15, 4, 2, 24, seed=0, layout_set=s) for s in ("eval", "dev"))
+    assert evaluate.starts_digest(ev.lay, ev.pose, ev.keys) != evaluate.starts_digest(dev.lay, dev.pose, dev.keys)
+    np.testing.assert_array_equal(np.asarray(ev.pose[..., 2]), np.asarray(dev.pose[..., 2]))
+    assert not np.allclose(np.asarray(ev.pose[..., :2]), np.asarray(dev.pose[..., :2]))
+    with pytest.raises(SystemExit):
+        evaluate.main(["--layout-set", "train"])
+
+
 def test_merge_orders_rows_keeps_sources_and_refuses_duplicates(tmp_path):
     import json
 

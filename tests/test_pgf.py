@@ -209,6 +209,18 @@ def test_config_errors_name_the_fix():
         PGFConfig(search_memory=-1)
 
 
+def test_dotted_keys_set_one_field_of_a_nested_config():
+    cfg = make_pgf_config(**{"hfsm.lkp_expiry": 7, "hfsm.lead_max": 1.0, "reward.gamma": 0.9, "search_memory": 5})
+    assert (cfg.hfsm.lkp_expiry, cfg.hfsm.lead_max, cfg.reward.gamma, cfg.search_memory) == (7, 1.0, 0.9, 5)
+    default = PGFConfig()
+    assert cfg.hfsm.approach_radius == default.hfsm.approach_radius  # the other fields stay
+    assert cfg.reward.capture == default.reward.capture
+    with pytest.raises(ValueError, match="unknown HFSMConfig keys .'lkp'.; valid keys"):
+        make_pgf_config(**{"hfsm.lkp": 3})
+    with pytest.raises(ValueError, match="only hfsm.NAME and reward.NAME"):
+        make_pgf_config(**{"belief.res": 0.5})
+
+
 def test_no_guidance_switch_zeroes_the_guidance_slots(rollout):
     s = jax.tree.map(jp.asarray, rollout.at(12, 1))
     none = PGFEnv(rollout.pgf.env, PGFConfig(guidance="none"))
