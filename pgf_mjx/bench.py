@@ -23,6 +23,8 @@ import platform
 import time
 from pathlib import Path
 
+from pgf_mjx.config import parse_overrides
+
 
 def _env_for(arena: int, n_layouts: int):
     from pgf_mjx.config import arena_config
@@ -154,22 +156,6 @@ def bench_single(arenas, steps: int, repeats: int, n_layouts: int, pgf: bool = T
     return rows
 
 
-def _parse_overrides(items: list[str]) -> dict:
-    """--pgf KEY=VALUE pairs as PGFConfig overrides (values read as Python literals, else strings)."""
-    import ast
-
-    overrides = {}
-    for item in items:
-        if "=" not in item:
-            raise SystemExit(f"--pgf takes KEY=VALUE pairs, got {item!r}")
-        key, value = item.split("=", 1)
-        try:
-            overrides[key] = ast.literal_eval(value)
-        except (ValueError, SyntaxError):
-            overrides[key] = value
-    return overrides
-
-
 def main(argv=None) -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--arenas", type=int, nargs="+", default=[10, 15, 20], choices=[10, 15, 20])
@@ -187,7 +173,13 @@ def main(argv=None) -> None:
     os.environ.setdefault("XLA_FLAGS", "--xla_cpu_enable_concurrency_optimized_scheduler=false")
     import jax
 
-    overrides = _parse_overrides(args.pgf)
+    from pgf_mjx.pgf import make_pgf_config
+
+    overrides = parse_overrides(args.pgf)
+    try:
+        make_pgf_config(**overrides)  # bad keys fail here, before anything compiles
+    except (TypeError, ValueError) as e:
+        p.error(f"--pgf: {e}")
     device = jax.devices()[0]
     info = dict(device=str(device), device_kind=getattr(device, "device_kind", ""), jax=jax.__version__,
                 host=platform.node(), steps=args.steps, pgf_overrides=overrides)

@@ -148,12 +148,12 @@ def main(argv=None) -> None:
     p.add_argument("--out", type=Path, default=None)
     args = p.parse_args(argv)
     os.environ.setdefault("XLA_FLAGS", "--xla_cpu_enable_concurrency_optimized_scheduler=false")
-    from pgf_mjx.bench import _parse_overrides
+    from pgf_mjx.config import parse_overrides
 
     if args.fields:
         rows = fields(args.fields, min(args.layouts, 50), args.repeats)
     else:
-        rows = run(args.arena, args.batch, args.warmup, args.repeats, args.layouts, _parse_overrides(args.pgf))
+        rows = run(args.arena, args.batch, args.warmup, args.repeats, args.layouts, parse_overrides(args.pgf))
     if args.out:
         args.out.parent.mkdir(parents=True, exist_ok=True)
         args.out.write_text(json.dumps(rows, indent=1) + "\n")

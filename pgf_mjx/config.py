@@ -103,3 +103,20 @@ def arena_config(arena_size: float, n_layouts: int = 64, layout_set: str = "eval
     if float(arena_size) == 10.0:
         return make_config(**overrides)
     return make_config(arena_size=float(arena_size), layout_set=layout_set, n_layouts=n_layouts, **overrides)
+
+
+def parse_overrides(items: list[str], flag: str = "--pgf") -> dict[str, Any]:
+    """Command-line KEY=VALUE pairs as config overrides: values read as Python literals (numbers,
+    True/False, None, tuples), else kept as strings. Keys are checked by the config they go to."""
+    import ast
+
+    overrides = {}
+    for item in items:
+        if "=" not in item:
+            raise SystemExit(f"{flag} takes KEY=VALUE pairs, got {item!r}")
+        key, value = item.split("=", 1)
+        try:
+            overrides[key] = ast.literal_eval(value)
+        except (ValueError, SyntaxError):
+            overrides[key] = value
+    return overrides

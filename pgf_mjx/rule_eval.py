@@ -166,10 +166,10 @@ def main(argv=None) -> None:
     p.add_argument("--pgf", nargs="*", default=[], metavar="KEY=VALUE", help="PGFConfig overrides for every run")
     p.add_argument("--out", default="results")
     args = p.parse_args(argv)
-    from pgf_mjx.bench import _parse_overrides
+    from pgf_mjx.config import parse_overrides
     from pgf_mjx.pgf import make_pgf_config
 
-    args.pgf = _parse_overrides(args.pgf)
+    args.pgf = parse_overrides(args.pgf)
     try:
         make_pgf_config(**args.pgf)
     except (TypeError, ValueError) as e:

@@ -39,3 +39,16 @@ def test_bad_pgf_override_is_a_clear_cli_error(capsys):
     with pytest.raises(SystemExit):
         rule_eval.main(["--sizes", "--coverage-episodes", "0", "--pgf", "search_memory=-1"])
     assert "search_memory must be >= 0" in capsys.readouterr().err
+
+
+def test_overrides_parse_as_literals_and_bench_checks_them_first(capsys):
+    from pgf_mjx import bench
+    from pgf_mjx.config import parse_overrides
+
+    got = parse_overrides(["a=3", "b=0.5", "c=True", "d=None", "e=(1, 2)", "f=astar", "hfsm.lkp_expiry=40"])
+    assert got == {"a": 3, "b": 0.5, "c": True, "d": None, "e": (1, 2), "f": "astar", "hfsm.lkp_expiry": 40}
+    with pytest.raises(SystemExit, match="KEY=VALUE"):
+        parse_overrides(["tick_allocation"])
+    with pytest.raises(SystemExit):  # before any benchmark compiles
+        bench.main(["--pgf", "hfsm.lkp_expry=40"])
+    assert "unknown HFSMConfig keys ['lkp_expry']" in capsys.readouterr().err
