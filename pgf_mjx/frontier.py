@@ -132,13 +132,14 @@ def directional_fps(
     def step(state, _):
         mind, chosen, blocked = state
         free = flat & ~chosen
-        strict = free & ~blocked if suppression else free
-        state_s, idx_s, ok_s = pick(state, mind, strict)
-        if not (relax and suppression):
-            return state_s, (idx_s, ok_s)
-        state_r, idx_r, ok_r = pick(state, mind, free)
-        state = jax.tree.map(lambda a, b: jp.where(ok_s, a, b), state_s, state_r)
-        return state, (jp.where(ok_s, idx_s, idx_r), ok_s | ok_r)
+        admissible = free & ~blocked if suppression else free
+        if relax and suppression:
+            # once no unsuppressed cell is left none comes back (`chosen` and `blocked` only
+            # grow), so `blocked` no longer matters: one pick over the strict cells if any, else
+            # plain FPS over the free ones (one pick per slot, not a strict and a relaxed one)
+            admissible = jp.where(admissible.any(), admissible, free)
+        state, idx, ok = pick(state, mind, admissible)
+        return state, (idx, ok)
 
     _, (idx, ok) = jax.lax.scan(step, state, None, length=k - 1)
     idx = jp.concatenate([first_idx[None], idx])

@@ -182,8 +182,9 @@ def test_frontier_mask_matches_loop_reference():
 # --- directional FPS -------------------------------------------------------------------------
 
 
-def fps_reference(mask, res, req_xy, req_valid, k, suppression):
-    """Plain-loop Directional FPS with the same conventions (first: farthest from the centroid)."""
+def fps_reference(mask, res, req_xy, req_valid, k, suppression, relax=False):
+    """Plain-loop Directional FPS with the same conventions (first: farthest from the centroid);
+    with `relax`, a slot with no unsuppressed cell left takes the plain FPS pick."""
     h, w = mask.shape
     cells = [(i, j) for i in range(h) for j in range(w) if mask[i, j]]
     xy = {c: np.array([(c[1] + 0.5) * res, (c[0] + 0.5) * res], np.float32) for c in cells}
@@ -191,7 +192,8 @@ def fps_reference(mask, res, req_xy, req_valid, k, suppression):
     centroid = np.mean(req, 0) if req else np.array([w * res / 2, h * res / 2])
     bearing = lambda p, c: np.arctan2(xy[c][1] - p[1], xy[c][0] - p[0])  # noqa: E731
     chosen = []
-    for s in range(k):
+
+    def best_cell(s, suppress):
         best, best_score = None, -1.0
         for c in cells:  # row-major order: strict ">" keeps the lowest flat index on ties
             if c in chosen:
@@ -203,10 +205,16 @@ def fps_reference(mask, res, req_xy, req_valid, k, suppression):
                 blocked = any(
                     angdist(bearing(p, c), bearing(p, d)) < math.pi / 4 for p in req for d in chosen
                 )
-                if suppression and blocked:
+                if suppress and blocked:
                     continue
             if score > best_score:
                 best, best_score = c, score
+        return best
+
+    for s in range(k):
+        best = best_cell(s, suppression)
+        if best is None and suppression and relax:
+            best = best_cell(s, False)
         if best is None:
             break
         chosen.append(best)
@@ -256,6 +264,23 @@ def test_fps_matches_loop_reference(fps_batch):
             ij = np.floor(np.asarray(c)[np.asarray(v)][:, ::-1] / RES).astype(int)
             got = [tuple(t) for t in ij]
             assert got == ref
+
+
+def test_fps_relaxed_fill_matches_loop_reference(fps_batch):
+    """With `relax`, slots the 45 deg sectors leave empty take plain FPS picks, as in the loop
+    reference (8 slots around one requester: at most ~4 sectors fit, the rest are relaxed)."""
+    masks, req, valid, k, (cand, ok), _, _ = fps_batch
+    relaxed = jax.jit(jax.vmap(lambda m, x, v: frontier.directional_fps(m, RES, x, v, k, relax=True)))
+    cand_r, ok_r = relaxed(masks[:6], req[:6], valid[:6])
+    n_relaxed = 0
+    for i in range(6):
+        ref = fps_reference(masks[i], RES, req[i], valid[i], k, True, relax=True)
+        ij = np.floor(np.asarray(cand_r[i])[np.asarray(ok_r[i])][:, ::-1] / RES).astype(int)
+        assert [tuple(t) for t in ij] == ref
+        strict = int(np.asarray(ok[i]).sum())
+        np.testing.assert_array_equal(np.asarray(cand_r[i])[:strict], np.asarray(cand[i])[:strict])
+        n_relaxed += len(ref) - strict
+    assert n_relaxed > 0
 
 
 def test_fps_deterministic(fps_batch):
