@@ -24,6 +24,7 @@ import jax.numpy as jp
 import numpy as np
 from jaxtyping import Array, Bool, Float, Int
 
+from pgf_mjx.grid import sq_distance_to_centres
 from pgf_mjx.physics import wrap_angle  # noqa: F401  (part of this module's API)
 
 UNKNOWN, FREE, OCCUPIED = -1, 0, 1
@@ -98,9 +99,12 @@ def directional_fps(
     ii, jj = jp.divmod(jp.arange(h * w), w)
     rvalid = requester_valid.astype(bool)
 
-    # Bearing of every cell from every requester, computed once: (R, HW).
-    rel = xy[None, :, :] - requester_xy[:, None, :]
-    bearing = jp.arctan2(rel[..., 1], rel[..., 0])
+    # Bearing of every cell from every requester, computed once: (R, HW). Separable differences
+    # (a row of x and a column of y centres): the same values as differencing `xy`, far cheaper
+    cx, cy = (jp.arange(w) + 0.5) * res, (jp.arange(h) + 0.5) * res
+    rx = jp.broadcast_to(cx[None, None, :] - requester_xy[:, 0, None, None], (requester_xy.shape[0], h, w))
+    ry = jp.broadcast_to(cy[None, :, None] - requester_xy[:, 1, None, None], (requester_xy.shape[0], h, w))
+    bearing = jp.arctan2(ry, rx).reshape(requester_xy.shape[0], h * w)
 
     if key is None:
         n_valid = rvalid.sum()
@@ -108,7 +112,7 @@ def directional_fps(
         centroid = jp.where(
             n_valid > 0, (requester_xy * rvalid[:, None]).sum(0) / jp.maximum(n_valid, 1), centre
         )
-        first_score = jp.sum((xy - centroid) ** 2, axis=-1)
+        first_score = sq_distance_to_centres(centroid[None], (h, w), res).reshape(h * w)
     else:
         first_score = jax.random.uniform(key, (h * w,))
 
@@ -335,9 +339,8 @@ def reserved_cells(
     lock_radius: float = 1.0,
 ) -> Bool[Array, "h w"]:
     """Cells whose centre lies within `lock_radius` of a goal held by an `owners` agent."""
-    h, w = shape
-    d2 = jp.sum((cell_centres(h, w, res)[:, None, :] - locked_goals[None, :, :]) ** 2, axis=-1)
-    return ((d2 < lock_radius**2) & owners.astype(bool)[None, :]).any(-1).reshape(h, w)
+    d2 = sq_distance_to_centres(locked_goals, shape, res)
+    return ((d2 < lock_radius**2) & owners.astype(bool)[:, None, None]).any(0)
 
 
 def allocate(

@@ -27,3 +27,16 @@ def cell_of(xy: Float[Array, "... 2"], res: float, shape: tuple[int, int]) -> In
 def cell_centre(cell: Int[Array, "... 2"], res: float) -> Float[Array, "... 2"]:
     """World (x, y) in metres of the centre of cell (row, col)."""
     return (cell[..., ::-1].astype(jp.float32) + 0.5) * res
+
+
+def sq_distance_to_centres(xy: Float[Array, "n 2"], shape: tuple[int, int], res: float) -> Float[Array, "n h w"]:
+    """Squared distance (m^2) from each point of `xy` to every cell centre of an (H, W) grid.
+
+    Separable: (x_col - x)^2 + (y_row - y)^2 from one row of x and one column of y centres, the same
+    float32 values as differencing an (H, W, 2) table of centres (and several times cheaper)."""
+    h, w = shape
+    cx = (jp.arange(w) + 0.5) * res
+    cy = (jp.arange(h) + 0.5) * res
+    dx = cx[None, None, :] - xy[:, 0, None, None]
+    dy = cy[None, :, None] - xy[:, 1, None, None]
+    return dx**2 + dy**2

@@ -53,7 +53,7 @@ from jaxtyping import Array, Bool, Float, Int
 from pgf_mjx import astar, belief, curriculum, frontier, hfsm, layout, observation, reward
 from pgf_mjx.config import _checked
 from pgf_mjx.env import PursuitEnv, State
-from pgf_mjx.grid import cell_of
+from pgf_mjx.grid import cell_of, sq_distance_to_centres
 from pgf_mjx.wrappers import AutoResetWrapper
 
 GUIDANCE = ("astar", "euclidean", "none")
@@ -537,7 +537,7 @@ class PGFEnv:
         """Per agent, the centre of its nearest `cand` cell, and whether it has any."""
         centres = self._centres.reshape(-1, 2)
         flat = cand.reshape(xy.shape[0], -1)
-        d2 = jp.sum((centres[None] - xy[:, None]) ** 2, axis=-1)
+        d2 = sq_distance_to_centres(xy, self.shape, self.cfg.res).reshape(xy.shape[0], -1)
         return centres[jp.argmin(jp.where(flat, d2, jp.inf), axis=-1)], jp.any(flat, axis=-1)
 
     def _sweep_target(self, bel, age, xy, goal, prev: hfsm.HFSMState):
@@ -550,8 +550,7 @@ class PGFEnv:
         cfg = self.cfg
         clear = ~_grow(bel.team == belief.OCCUPIED, cfg.sweep_clearance)
         left = self._unsearched(bel, age) & (bel.team == belief.FREE) & clear
-        centres = self._centres
-        near_goal = jp.sum((centres[None] - goal[:, None, None]) ** 2, axis=-1) < cfg.sweep_radius**2
+        near_goal = sq_distance_to_centres(goal, self.shape, cfg.res) < cfg.sweep_radius**2
         nearest, any_left = self._nearest(left[None] & near_goal, xy)
         was = (prev.mode == hfsm.EXPLORATION) & (prev.phase == hfsm.SWEEP)
         c = cell_of(prev.subgoal, cfg.res, self.shape)

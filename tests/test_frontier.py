@@ -393,3 +393,16 @@ def test_allocate_batched_and_no_frontier():
     np.testing.assert_array_equal(got, [[True, True, True], [False, False, False]])
     assert len({tuple(g) for g in np.asarray(goals[0])}) == 3
     np.testing.assert_array_equal(goals[1], OLD)  # nothing to explore: goals unchanged
+
+
+def test_separable_squared_distances_equal_the_centre_table():
+    """`grid.sq_distance_to_centres` (a row of x and a column of y centres) gives exactly the
+    float32 values of differencing the (H*W, 2) centre table, on a non-square grid."""
+    from pgf_mjx.grid import sq_distance_to_centres
+
+    h, w, res = 7, 11, 0.25
+    xy = jp.asarray(np.random.default_rng(3).uniform(-0.5, 3.5, (4, 2)), jp.float32)
+    got = jax.jit(lambda p: sq_distance_to_centres(p, (h, w), res))(xy)
+    table = jax.jit(lambda p: jp.sum((frontier.cell_centres(h, w, res)[None] - p[:, None]) ** 2, axis=-1))(xy)
+    assert got.shape == (4, h, w)
+    np.testing.assert_array_equal(np.asarray(got).reshape(4, -1), np.asarray(table))
