@@ -157,7 +157,7 @@ class PGFConfig:
 def make_pgf_config(**overrides: Any) -> PGFConfig:
     """`PGFConfig` with overrides; unknown keys fail with the list of valid ones. A dotted key
     `hfsm.NAME` or `reward.NAME` sets one field of the nested config (e.g. from the command line:
-    `--pgf hfsm.flank_distance=0`)."""
+    `--pgf hfsm.lkp_expiry=40`)."""
     flat = {k: v for k, v in overrides.items() if "." not in k}
     for key in overrides.keys() - flat.keys():
         outer, inner = key.split(".", 1)
