@@ -176,8 +176,10 @@ def main(argv=None) -> None:
     from pgf_mjx.pgf import make_pgf_config
 
     overrides = parse_overrides(args.pgf)
+    if "auto_reset" in overrides:
+        p.error("--pgf auto_reset: the benchmark always runs auto-resetting envs (auto_reset=True); drop it")
     try:
-        make_pgf_config(**overrides)  # bad keys fail here, before anything compiles
+        make_pgf_config(auto_reset=True, **overrides)  # as pgf_fns builds it, before anything compiles
     except (TypeError, ValueError) as e:
         p.error(f"--pgf: {e}")
     device = jax.devices()[0]

@@ -149,11 +149,19 @@ def main(argv=None) -> None:
     args = p.parse_args(argv)
     os.environ.setdefault("XLA_FLAGS", "--xla_cpu_enable_concurrency_optimized_scheduler=false")
     from pgf_mjx.config import parse_overrides
+    from pgf_mjx.pgf import make_pgf_config
 
+    overrides = parse_overrides(args.pgf)
+    if "auto_reset" in overrides:
+        p.error("--pgf auto_reset: the breakdown always runs auto-resetting envs (auto_reset=True); drop it")
+    try:
+        make_pgf_config(auto_reset=True, **overrides)  # as `run` builds it, before anything compiles
+    except (TypeError, ValueError) as e:
+        p.error(f"--pgf: {e}")
     if args.fields:
         rows = fields(args.fields, min(args.layouts, 50), args.repeats)
     else:
-        rows = run(args.arena, args.batch, args.warmup, args.repeats, args.layouts, parse_overrides(args.pgf))
+        rows = run(args.arena, args.batch, args.warmup, args.repeats, args.layouts, overrides)
     if args.out:
         args.out.parent.mkdir(parents=True, exist_ok=True)
         args.out.write_text(json.dumps(rows, indent=1) + "\n")

@@ -3,13 +3,15 @@
     python -m pgf_mjx.evaluate --methods all --sizes 10 15 20 --episodes 200 --out results/eval
     python -m pgf_mjx.evaluate --methods pgf_mappo --policy pgf_mappo=runs/table1/pgf_mappo   # another checkpoint
     python -m pgf_mjx.evaluate --methods all mine --policy mine=runs/mine   # an extra row
-    python -m pgf_mjx.evaluate --methods pgf_mappo pid --sizes 20 --layout-set dev   # choose on dev layouts
+    python -m pgf_mjx.evaluate --methods pgf_mappo pid --sizes 20 --layout-set dev   # choose: results/eval_dev
 
 Frozen before any evaluation: the evader and the settings of curriculum stage 5 (R_fov 2.0 m,
 evader 1.3 m/s), T_max 512; the starts of `rule_eval.starts` (10x10: the fixed training map with
 spawn configuration i mod 64; 15x15 / 20x20: evaluation layout i mod L, L = --layouts, from seeds
 `layout.EVAL_SEED_OFFSET + j`, disjoint from the training map) and the headings and evader keys of
---seed, the same for every method. Learned policies act deterministically (tanh of the Gaussian
+--seed, the same for every method. `--layout-set dev` takes the 15x15 / 20x20 layouts from the
+training (dev) seeds instead, for choosing between policies or settings; its tables (default
+--out results/eval_dev, every row tagged `layout_set`) are not Table I and `--merge` refuses them. Learned policies act deterministically (tanh of the Gaussian
 mean) on the PGF layer they were trained with (their policy.json), "w/o Angle Suppression" is the
 PGF-MAPPO policy with the 45 deg sector suppression switched off at evaluation (not retrained).
 
@@ -234,7 +236,7 @@ def evaluate(methods: list[str], sizes: list[int], episodes: int, layouts: int =
         for m in methods:
             switches, policy = setups[m]
             res = ev.run(switches, policy)
-            row = {"method": m, "label": METHODS[m].label if m in METHODS else m, "size": size,
+            row = {"method": m, "label": METHODS[m].label if m in METHODS else m, "size": size, "layout_set": layout_set,
                    **rule_eval.summarise(res["captured"], res["steps"], res["collisions"]),
                    "paper_sr": PAPER.get(m, {}).get(size, (None, None))[0],
                    "paper_steps": PAPER.get(m, {}).get(size, (None, None))[1],
@@ -282,8 +284,12 @@ def write(out: Path, meta: dict, rows: list[dict], records: list[dict]) -> None:
     write_timing(out / "timing.csv", [{**r, "device": meta["device"]} for r in rows])
     (out / "table1.json").write_text(json.dumps({**meta, "rows": rows}, indent=1))
     header = (f"{meta['args']['episodes']} episodes per method and size, stage-5 settings (R_fov 2.0 m, evader 1.3 m/s), "
-              f"T_max {meta['args']['steps']}, {meta['args']['layouts']} evaluation layouts per dense size ({meta['device']}).")
+              f"T_max {meta['args']['steps']}, {meta['args']['layouts']} {_LAYOUT_WORDS[meta['args'].get('layout_set', 'eval')]} "
+              f"per dense size ({meta['device']}).")
     (out / "table1.md").write_text(table_markdown(rows, header))
+
+
+_LAYOUT_WORDS = {"eval": "evaluation layouts", "dev": "DEV (training-seed) layouts, not Table I,"}
 
 
 def merge(sources: list[str], out: Path) -> list[dict]:
@@ -297,6 +303,9 @@ def merge(sources: list[str], out: Path) -> list[dict]:
         if not table.exists():
             raise FileNotFoundError(f"{table} not found: give evaluation folders (holding table1.json) or a pid_table.json")
         data = json.loads(table.read_text())
+        if data.get("args", {}).get("layout_set", "eval") != "eval":
+            raise ValueError(f"{table} was run on --layout-set {data['args']['layout_set']} layouts: only "
+                             "evaluation-layout runs merge into Table I")
         devices.append(data["device"])
         for r in data["rows"]:
             if r["method"] == "PID (Rule)":  # a rule_eval table: same starts (rule_eval.starts), PID only
@@ -339,10 +348,12 @@ def main(argv=None) -> None:
     p.add_argument("--policy", action="append", default=[], metavar="NAME=DIR",
                    help="use DIR as the policy of method (or checkpoint folder) NAME; another NAME adds a row "
                         "(list it in --methods) for the policy in DIR on the switches it was trained with")
-    p.add_argument("--out", default="results/eval")
+    p.add_argument("--out", default=None, help="default results/eval (results/eval_dev with --layout-set dev)")
     p.add_argument("--merge", nargs="+", default=None, metavar="SOURCE",
                    help="only merge earlier runs (folders, or rule_eval's pid_table.json) into one table under --out")
     args = p.parse_args(argv)
+    if args.out is None:  # a dev run never overwrites the committed Table I
+        args.out = "results/eval" if args.layout_set == "eval" else "results/eval_dev"
     if args.merge:
         rows = merge(args.merge, Path(args.out))
         print((Path(args.out) / "table1.md").read_text())

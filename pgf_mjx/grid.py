@@ -32,8 +32,9 @@ def cell_centre(cell: Int[Array, "... 2"], res: float) -> Float[Array, "... 2"]:
 def sq_distance_to_centres(xy: Float[Array, "n 2"], shape: tuple[int, int], res: float) -> Float[Array, "n h w"]:
     """Squared distance (m^2) from each point of `xy` to every cell centre of an (H, W) grid.
 
-    Separable: (x_col - x)^2 + (y_row - y)^2 from one row of x and one column of y centres, the same
-    float32 values as differencing an (H, W, 2) table of centres (and several times cheaper)."""
+    Separable: (x_col - x)^2 + (y_row - y)^2 from one row of x and one column of y centres, several
+    times cheaper than differencing an (H, W, 2) table of centres; the same float32 values up to
+    a fused multiply-add (1 ulp) that XLA may apply to one form and not the other."""
     h, w = shape
     cx = (jp.arange(w) + 0.5) * res
     cy = (jp.arange(h) + 0.5) * res

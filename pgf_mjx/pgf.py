@@ -159,11 +159,18 @@ def make_pgf_config(**overrides: Any) -> PGFConfig:
     `hfsm.NAME` or `reward.NAME` sets one field of the nested config (e.g. from the command line:
     `--pgf hfsm.lkp_expiry=40`)."""
     flat = {k: v for k, v in overrides.items() if "." not in k}
+    top = {f.name for f in dataclasses.fields(PGFConfig)}
+    for key in flat.keys() - top:
+        for outer, cls in (("hfsm", hfsm.HFSMConfig), ("reward", reward.RewardConfig)):
+            if key in {f.name for f in dataclasses.fields(cls)}:
+                raise ValueError(f"{key!r} is a field of {cls.__name__}, not of PGFConfig: use {outer}.{key}")
     for key in overrides.keys() - flat.keys():
         outer, inner = key.split(".", 1)
         if outer not in ("hfsm", "reward"):
             raise ValueError(f"dotted PGFConfig key {key!r}: only hfsm.NAME and reward.NAME are nested configs")
         base = flat.get(outer, getattr(PGFConfig, outer))
+        if not dataclasses.is_dataclass(base):
+            raise ValueError(f"{key!r} needs {outer} to be a config, got {outer}={base!r}")
         flat[outer] = dataclasses.replace(base, **_checked(type(base), {inner: overrides[key]}))
     return PGFConfig(**_checked(PGFConfig, flat))
 

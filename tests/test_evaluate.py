@@ -67,15 +67,24 @@ def test_evaluation_is_deterministic_and_shares_starts():
     assert evaluate.starts_digest(other.lay, other.pose, other.keys) != rows[0]["starts"]
 
 
-def test_dev_layout_set_gives_other_dense_layouts_than_evaluation():
+def test_dev_layout_set_gives_other_dense_layouts_than_evaluation(tmp_path):
     """`--layout-set dev` (choosing between policies) draws the dense layouts from the training
-    seeds: other obstacles and spawns than the evaluation layouts, with the same headings and keys."""
+    seeds: other spawns, and a rollout env (its own compile-cache entry) on other obstacles, with
+    the same headings and keys; its tables never merge into Table I."""
+    import json
+
     ev, dev = (evaluate.Evaluator(15, 4, 2, 24, seed=0, layout_set=s) for s in ("eval", "dev"))
     assert evaluate.starts_digest(ev.lay, ev.pose, ev.keys) != evaluate.starts_digest(dev.lay, dev.pose, dev.keys)
     np.testing.assert_array_equal(np.asarray(ev.pose[..., 2]), np.asarray(dev.pose[..., 2]))
     assert not np.allclose(np.asarray(ev.pose[..., :2]), np.asarray(dev.pose[..., :2]))
+    pe_ev, pe_dev = ev._fn({}, None)[0], dev._fn({}, None)[0]
+    assert pe_ev is not pe_dev and (pe_ev.env.cfg.layout_set, pe_dev.env.cfg.layout_set) == ("eval", "dev")
+    assert not np.array_equal(np.asarray(pe_ev._free), np.asarray(pe_dev._free))  # other obstacles
     with pytest.raises(SystemExit):
         evaluate.main(["--layout-set", "train"])
+    (tmp_path / "table1.json").write_text(json.dumps({"device": "cpu", "args": {"layout_set": "dev"}, "rows": []}))
+    with pytest.raises(ValueError, match="only evaluation-layout runs merge"):
+        evaluate.merge([str(tmp_path)], tmp_path / "out")
 
 
 def test_merge_orders_rows_keeps_sources_and_refuses_duplicates(tmp_path):

@@ -283,6 +283,23 @@ def test_fps_relaxed_fill_matches_loop_reference(fps_batch):
     assert n_relaxed > 0
 
 
+def test_fps_matches_loop_reference_on_a_non_square_grid_with_several_requesters():
+    """Rows are y and columns x on a 9x14 grid; three requester rows of which one is not valid
+    (it must neither suppress nor move the centroid); plain, suppressed and relaxed FPS."""
+    rng = np.random.default_rng(5)
+    masks = random_masks(rng, 4, 9, 14, 0.3)
+    req = rng.uniform(0.2, 3.3, size=(4, 3, 2)).astype(np.float32)
+    req[..., 1] *= 9 / 14  # inside the 3.5 x 2.25 m grid
+    valid = np.array([[True, False, True]] * 4)
+    for sup, relax in ((False, False), (True, False), (True, True)):
+        fn = jax.jit(jax.vmap(lambda m, x, v: frontier.directional_fps(m, RES, x, v, 6, suppression=sup, relax=relax)))
+        cand, ok = fn(masks, req, valid)
+        for i in range(4):
+            ref = fps_reference(masks[i], RES, req[i], valid[i], 6, sup, relax=relax)
+            ij = np.floor(np.asarray(cand[i])[np.asarray(ok[i])][:, ::-1] / RES).astype(int)
+            assert [tuple(t) for t in ij] == ref, (sup, relax, i)
+
+
 def test_fps_deterministic(fps_batch):
     masks, req, valid, _, (cand, ok), _, on = fps_batch
     cand2, ok2 = on(masks, req, valid)
@@ -395,14 +412,20 @@ def test_allocate_batched_and_no_frontier():
     np.testing.assert_array_equal(goals[1], OLD)  # nothing to explore: goals unchanged
 
 
-def test_separable_squared_distances_equal_the_centre_table():
-    """`grid.sq_distance_to_centres` (a row of x and a column of y centres) gives exactly the
-    float32 values of differencing the (H*W, 2) centre table, on a non-square grid."""
+def test_separable_squared_distances_match_a_float32_reference():
+    """`grid.sq_distance_to_centres` on a non-square grid: (n, H, W), cell (row, col) at centre
+    ((col + 0.5) res, (row + 0.5) res), equal to dx * dx + dy * dy in numpy float32 (within 1 ulp:
+    XLA may fuse a multiply-add) and to differencing the (H*W, 2) centre table."""
     from pgf_mjx.grid import sq_distance_to_centres
 
     h, w, res = 7, 11, 0.25
-    xy = jp.asarray(np.random.default_rng(3).uniform(-0.5, 3.5, (4, 2)), jp.float32)
-    got = jax.jit(lambda p: sq_distance_to_centres(p, (h, w), res))(xy)
-    table = jax.jit(lambda p: jp.sum((frontier.cell_centres(h, w, res)[None] - p[:, None]) ** 2, axis=-1))(xy)
+    xy = np.random.default_rng(3).uniform(-0.5, 3.5, (4, 2)).astype(np.float32)
+    got = np.asarray(jax.jit(lambda p: sq_distance_to_centres(p, (h, w), res))(jp.asarray(xy)))
     assert got.shape == (4, h, w)
-    np.testing.assert_array_equal(np.asarray(got).reshape(4, -1), np.asarray(table))
+    cx = ((np.arange(w) + 0.5) * res).astype(np.float32)
+    cy = ((np.arange(h) + 0.5) * res).astype(np.float32)
+    dx = cx[None, None, :] - xy[:, 0, None, None]
+    dy = cy[None, :, None] - xy[:, 1, None, None]
+    np.testing.assert_allclose(got, dx * dx + dy * dy, rtol=2.5e-7, atol=0)
+    table = jax.jit(lambda p: jp.sum((frontier.cell_centres(h, w, res)[None] - p[:, None]) ** 2, axis=-1))(xy)
+    np.testing.assert_allclose(got.reshape(4, -1), np.asarray(table), rtol=2.5e-7, atol=0)

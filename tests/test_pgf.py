@@ -219,6 +219,8 @@ def test_dotted_keys_set_one_field_of_a_nested_config():
         make_pgf_config(**{"hfsm.lkp": 3})
     with pytest.raises(ValueError, match="only hfsm.NAME and reward.NAME"):
         make_pgf_config(**{"belief.res": 0.5})
+    with pytest.raises(ValueError, match="field of HFSMConfig, not of PGFConfig: use hfsm.lkp_expiry"):
+        make_pgf_config(lkp_expiry=40)
 
 
 def test_no_guidance_switch_zeroes_the_guidance_slots(rollout):

@@ -41,7 +41,7 @@ def test_bad_pgf_override_is_a_clear_cli_error(capsys):
     assert "search_memory must be >= 0" in capsys.readouterr().err
 
 
-def test_overrides_parse_as_literals_and_bench_checks_them_first(capsys):
+def test_overrides_parse_as_literals_and_bench_checks_them_first(capsys, monkeypatch):
     from pgf_mjx import bench
     from pgf_mjx.config import parse_overrides
 
@@ -49,6 +49,14 @@ def test_overrides_parse_as_literals_and_bench_checks_them_first(capsys):
     assert got == {"a": 3, "b": 0.5, "c": True, "d": None, "e": (1, 2), "f": "astar", "hfsm.lkp_expiry": 40}
     with pytest.raises(SystemExit, match="KEY=VALUE"):
         parse_overrides(["tick_allocation"])
-    with pytest.raises(SystemExit):  # before any benchmark compiles
+
+    def no_benchmark(*args, **kwargs):
+        raise AssertionError("the benchmark ran before --pgf was checked")
+
+    monkeypatch.setattr(bench, "bench_batched", no_benchmark)
+    with pytest.raises(SystemExit):
         bench.main(["--pgf", "hfsm.lkp_expry=40"])
     assert "unknown HFSMConfig keys ['lkp_expry']" in capsys.readouterr().err
+    with pytest.raises(SystemExit):  # bench builds its env with auto_reset=True itself
+        bench.main(["--pgf", "auto_reset=False"])
+    assert "auto_reset" in capsys.readouterr().err
