@@ -27,7 +27,7 @@ import jax.numpy as jp
 from flax import struct
 from jaxtyping import Array, Bool, Float, Int8
 
-from pgf_mjx.grid import cell_index, cell_of  # noqa: F401  (cell_of is part of this module's API)
+from pgf_mjx.grid import cell_index, cell_of, offsets_to_centres  # noqa: F401  (cell_of is part of this module's API)
 
 UNKNOWN = -1
 FREE = 0
@@ -193,10 +193,8 @@ def fov_mask(
         (h, w) bool mask.
     """
     m = distances.shape[0]
-    ys = (jp.arange(shape[0], dtype=jp.float32) + 0.5) * res
-    xs = (jp.arange(shape[1], dtype=jp.float32) + 0.5) * res
-    dx = jp.broadcast_to(xs[None, :] - xy[0], shape)
-    dy = jp.broadcast_to(ys[:, None] - xy[1], shape)
+    dx, dy = offsets_to_centres(xy[None], shape, res)
+    dx, dy = jp.broadcast_to(dx[0], shape), jp.broadcast_to(dy[0], shape)
     dist = jp.sqrt(dx**2 + dy**2)
     # Wedge k (body bearing in [2 pi k / m, 2 pi (k + 1) / m)) from one arctan2 per cell and a
     # gather: O(h w) whatever m (the PGF layer casts m = 32 rays per agent).

@@ -23,7 +23,7 @@ import platform
 import time
 from pathlib import Path
 
-from pgf_mjx.config import parse_overrides
+from pgf_mjx.config import pgf_overrides
 
 
 def _env_for(arena: int, n_layouts: int):
@@ -173,15 +173,7 @@ def main(argv=None) -> None:
     os.environ.setdefault("XLA_FLAGS", "--xla_cpu_enable_concurrency_optimized_scheduler=false")
     import jax
 
-    from pgf_mjx.pgf import make_pgf_config
-
-    overrides = parse_overrides(args.pgf)
-    if "auto_reset" in overrides:
-        p.error("--pgf auto_reset: the benchmark always runs auto-resetting envs (auto_reset=True); drop it")
-    try:
-        make_pgf_config(auto_reset=True, **overrides)  # as pgf_fns builds it, before anything compiles
-    except (TypeError, ValueError) as e:
-        p.error(f"--pgf: {e}")
+    overrides = pgf_overrides(p, args.pgf, {"auto_reset": True})  # as pgf_fns builds it
     device = jax.devices()[0]
     info = dict(device=str(device), device_kind=getattr(device, "device_kind", ""), jax=jax.__version__,
                 host=platform.node(), steps=args.steps, pgf_overrides=overrides)

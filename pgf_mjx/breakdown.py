@@ -148,16 +148,9 @@ def main(argv=None) -> None:
     p.add_argument("--out", type=Path, default=None)
     args = p.parse_args(argv)
     os.environ.setdefault("XLA_FLAGS", "--xla_cpu_enable_concurrency_optimized_scheduler=false")
-    from pgf_mjx.config import parse_overrides
-    from pgf_mjx.pgf import make_pgf_config
+    from pgf_mjx.config import pgf_overrides
 
-    overrides = parse_overrides(args.pgf)
-    if "auto_reset" in overrides:
-        p.error("--pgf auto_reset: the breakdown always runs auto-resetting envs (auto_reset=True); drop it")
-    try:
-        make_pgf_config(auto_reset=True, **overrides)  # as `run` builds it, before anything compiles
-    except (TypeError, ValueError) as e:
-        p.error(f"--pgf: {e}")
+    overrides = pgf_overrides(p, args.pgf, {"auto_reset": True})  # as `run` builds it
     if args.fields:
         rows = fields(args.fields, min(args.layouts, 50), args.repeats)
     else:

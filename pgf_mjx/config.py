@@ -120,3 +120,20 @@ def parse_overrides(items: list[str], flag: str = "--pgf") -> dict[str, Any]:
         except (ValueError, SyntaxError):
             overrides[key] = value
     return overrides
+
+
+def pgf_overrides(parser, items: list[str], fixed: dict[str, Any] | None = None) -> dict[str, Any]:
+    """--pgf KEY=VALUE pairs of a command line as `PGFConfig` overrides, checked by
+    `pgf.make_pgf_config` (with the command's own `fixed` settings) before anything compiles: a bad
+    key or value, or a key in `fixed`, is `parser.error` with the reason."""
+    from pgf_mjx.pgf import make_pgf_config
+
+    fixed = fixed or {}
+    overrides = parse_overrides(items)
+    for key in overrides.keys() & fixed.keys():
+        parser.error(f"--pgf {key}: this command always runs with {key}={fixed[key]!r}; drop it")
+    try:
+        make_pgf_config(**fixed, **overrides)
+    except (TypeError, ValueError) as e:
+        parser.error(f"--pgf: {e}")
+    return overrides

@@ -275,6 +275,9 @@ def write_timing(path: Path, rows: list[dict]) -> None:
                             f"{r['env_steps_per_s']:.0f}", r["device"]])
 
 
+_LAYOUT_WORDS = {"eval": "evaluation layouts", "dev": "DEV (training-seed) layouts, not Table I,"}
+
+
 def write(out: Path, meta: dict, rows: list[dict], records: list[dict]) -> None:
     out.mkdir(parents=True, exist_ok=True)
     with open(out / "episodes.csv", "w", newline="") as f:
@@ -287,9 +290,6 @@ def write(out: Path, meta: dict, rows: list[dict], records: list[dict]) -> None:
               f"T_max {meta['args']['steps']}, {meta['args']['layouts']} {_LAYOUT_WORDS[meta['args'].get('layout_set', 'eval')]} "
               f"per dense size ({meta['device']}).")
     (out / "table1.md").write_text(table_markdown(rows, header))
-
-
-_LAYOUT_WORDS = {"eval": "evaluation layouts", "dev": "DEV (training-seed) layouts, not Table I,"}
 
 
 def merge(sources: list[str], out: Path) -> list[dict]:

@@ -24,7 +24,7 @@ import jax.numpy as jp
 import numpy as np
 from jaxtyping import Array, Bool, Float, Int
 
-from pgf_mjx.grid import sq_distance_to_centres
+from pgf_mjx.grid import offsets_to_centres, sq_distance_to_centres
 from pgf_mjx.physics import wrap_angle  # noqa: F401  (part of this module's API)
 
 UNKNOWN, FREE, OCCUPIED = -1, 0, 1
@@ -99,12 +99,10 @@ def directional_fps(
     ii, jj = jp.divmod(jp.arange(h * w), w)
     rvalid = requester_valid.astype(bool)
 
-    # Bearing of every cell from every requester, computed once: (R, HW). Separable differences
-    # (a row of x and a column of y centres): the same values as differencing `xy`, far cheaper
-    cx, cy = (jp.arange(w) + 0.5) * res, (jp.arange(h) + 0.5) * res
-    rx = jp.broadcast_to(cx[None, None, :] - requester_xy[:, 0, None, None], (requester_xy.shape[0], h, w))
-    ry = jp.broadcast_to(cy[None, :, None] - requester_xy[:, 1, None, None], (requester_xy.shape[0], h, w))
-    bearing = jp.arctan2(ry, rx).reshape(requester_xy.shape[0], h * w)
+    # Bearing of every cell from every requester, computed once: (R, HW)
+    r = requester_xy.shape[0]
+    rx, ry = offsets_to_centres(requester_xy, (h, w), res)
+    bearing = jp.arctan2(jp.broadcast_to(ry, (r, h, w)), jp.broadcast_to(rx, (r, h, w))).reshape(r, h * w)
 
     if key is None:
         n_valid = rvalid.sum()

@@ -29,15 +29,21 @@ def cell_centre(cell: Int[Array, "... 2"], res: float) -> Float[Array, "... 2"]:
     return (cell[..., ::-1].astype(jp.float32) + 0.5) * res
 
 
-def sq_distance_to_centres(xy: Float[Array, "n 2"], shape: tuple[int, int], res: float) -> Float[Array, "n h w"]:
-    """Squared distance (m^2) from each point of `xy` to every cell centre of an (H, W) grid.
-
-    Separable: (x_col - x)^2 + (y_row - y)^2 from one row of x and one column of y centres, several
-    times cheaper than differencing an (H, W, 2) table of centres; the same float32 values up to
-    a fused multiply-add (1 ulp) that XLA may apply to one form and not the other."""
+def offsets_to_centres(
+    xy: Float[Array, "n 2"], shape: tuple[int, int], res: float
+) -> tuple[Float[Array, "n 1 w"], Float[Array, "n h 1"]]:
+    """(x_col - x, y_row - y) from each point of `xy` to the cell centres of an (H, W) grid, as one
+    row of x and one column of y offsets per point (they broadcast to (n, H, W)): separable, several
+    times cheaper than differencing an (H, W, 2) table of centres, with the same values."""
     h, w = shape
     cx = (jp.arange(w) + 0.5) * res
     cy = (jp.arange(h) + 0.5) * res
-    dx = cx[None, None, :] - xy[:, 0, None, None]
-    dy = cy[None, :, None] - xy[:, 1, None, None]
+    return cx[None, None, :] - xy[:, 0, None, None], cy[None, :, None] - xy[:, 1, None, None]
+
+
+def sq_distance_to_centres(xy: Float[Array, "n 2"], shape: tuple[int, int], res: float) -> Float[Array, "n h w"]:
+    """Squared distance (m^2) from each point of `xy` to every cell centre of an (H, W) grid, from
+    `offsets_to_centres`: the values of the (H, W, 2)-table form up to a fused multiply-add (1 ulp)
+    that XLA may apply to one form and not the other."""
+    dx, dy = offsets_to_centres(xy, shape, res)
     return dx**2 + dy**2

@@ -166,14 +166,9 @@ def main(argv=None) -> None:
     p.add_argument("--pgf", nargs="*", default=[], metavar="KEY=VALUE", help="PGFConfig overrides for every run")
     p.add_argument("--out", default="results")
     args = p.parse_args(argv)
-    from pgf_mjx.config import parse_overrides
-    from pgf_mjx.pgf import make_pgf_config
+    from pgf_mjx.config import pgf_overrides
 
-    args.pgf = parse_overrides(args.pgf)
-    try:
-        make_pgf_config(**args.pgf)
-    except (TypeError, ValueError) as e:
-        p.error(f"--pgf: {e}")
+    args.pgf = pgf_overrides(p, args.pgf)
     os.environ.setdefault("XLA_FLAGS", "--xla_cpu_enable_concurrency_optimized_scheduler=false")
     import jax
     import numpy as np
