@@ -17,8 +17,9 @@ class EnvConfig:
 
     # arena
     arena_size: float = 10.0  # 10 (fixed training layout), 15 or 20 (dense random layouts)
-    layout_set: str = "train"  # "train": the fixed 10x10 map; "eval": seeds EVAL_SEED_OFFSET+i; "dev": seeds i
+    layout_set: str = "train"  # "train": the fixed 10x10 map; "eval": seeds EVAL_SEED_OFFSET+i; "dev": seeds layout_seed+i
     n_layouts: int = 1  # layouts in the bank (ignored for "train")
+    layout_seed: int = 0  # first seed of a "dev" bank (a fine-tune can train on dev seeds a dev evaluation does not use)
     max_obstacles: int | None = None  # obstacle slots; None: the most any layout of the bank has
     n_spawn_configs: int = 64  # precomputed valid spawn configurations per layout
     # team
@@ -72,6 +73,15 @@ class EnvConfig:
             )
         if self.n_layouts < 1:
             raise ValueError(f"n_layouts must be >= 1, got {self.n_layouts}")
+        from pgf_mjx.layout import EVAL_SEED_OFFSET
+
+        if self.layout_seed != 0 and self.layout_set != "dev":
+            raise ValueError(f"layout_seed={self.layout_seed} only applies to layout_set='dev', got {self.layout_set!r}")
+        if not 0 <= self.layout_seed <= EVAL_SEED_OFFSET - self.n_layouts:
+            raise ValueError(
+                f"layout_seed must be in [0, {EVAL_SEED_OFFSET - self.n_layouts}] so the dev seeds "
+                f"layout_seed..layout_seed+n_layouts-1 stay below the evaluation seeds ({EVAL_SEED_OFFSET}), got {self.layout_seed}"
+            )
         if not 0 < self.fov_half_angle <= math.pi:
             raise ValueError(f"fov_half_angle must be in (0, pi], got {self.fov_half_angle}")
 
@@ -99,7 +109,8 @@ def make_config(**overrides: Any) -> EnvConfig:
 
 def arena_config(arena_size: float, n_layouts: int = 64, layout_set: str = "eval", **overrides: Any) -> EnvConfig:
     """The standard config of an arena size: the fixed training map for 10 m, `n_layouts`
-    layouts of `layout_set` ("eval", or "dev" for training) for 15 and 20 m."""
+    layouts of `layout_set` ("eval", or "dev" for training) for 15 and 20 m (a "dev" bank from
+    seed `layout_seed`, an override, default 0)."""
     if float(arena_size) == 10.0:
         return make_config(**overrides)
     return make_config(arena_size=float(arena_size), layout_set=layout_set, n_layouts=n_layouts, **overrides)

@@ -80,7 +80,7 @@ def _make_layouts(cfg: EnvConfig) -> list[layout.Layout]:
     if cfg.layout_set == "eval":
         return layout.eval_layouts(cfg.arena_size, cfg.n_layouts)
     spec = layout.dense_spec(cfg.arena_size)
-    return [layout.generate_layout(spec, seed) for seed in range(cfg.n_layouts)]
+    return [layout.generate_layout(spec, cfg.layout_seed + i) for i in range(cfg.n_layouts)]
 
 
 class PursuitEnv:

@@ -60,10 +60,12 @@ class TrainConfig:
     # env: "pgf" (PGFEnv on the fixed 10x10 training map) or "fast" (fast_env.FastEnv, for smoke runs)
     env: str = "pgf"
     # training arena of the "pgf" env: 10 = the fixed 10x10 training map; 15 or 20 = `train_layouts`
-    # dense layouts of that size from the "dev" seeds 0..train_layouts-1 (below
-    # layout.EVAL_SEED_OFFSET: never an evaluation layout)
+    # dense layouts of that size from the "dev" seeds train_layout_seed..+train_layouts-1 (below
+    # layout.EVAL_SEED_OFFSET: never an evaluation layout; `evaluate --layout-set dev` uses dev seeds
+    # 0..49, so a fine-tune chosen with it should start elsewhere, e.g. train_layout_seed=1000)
     train_arena: int = 10
     train_layouts: int = 64
+    train_layout_seed: int = 0
     # a policy folder (policy.json + policy.msgpack, e.g. checkpoints/pgf_mappo) to start from
     # instead of random weights: its parameters and observation normaliser (fine-tuning, e.g. onto
     # train_arena=20 with first_stage=4). Network size and PGF switches must match the run's
@@ -121,6 +123,8 @@ class TrainConfig:
             raise ValueError(f"train_arena must be 10 (the fixed training map), 15 or 20 (dense dev layouts), got {self.train_arena}")
         if self.train_layouts < 1:
             raise ValueError(f"train_layouts must be >= 1, got {self.train_layouts}")
+        if self.train_layout_seed != 0 and self.train_arena == 10:
+            raise ValueError(f"train_layout_seed={self.train_layout_seed} needs train_arena=15 or 20 (10 is the one fixed map)")
         if len(self.stage_steps) != curriculum.N_STAGES:
             raise ValueError(f"stage_steps needs {curriculum.N_STAGES} budgets (one per stage), got {self.stage_steps}")
         if not 0 <= self.first_stage < curriculum.N_STAGES:
@@ -245,7 +249,9 @@ def make_env(cfg: TrainConfig):
     pgf_cfg = make_pgf_config(
         auto_reset=True, **cfg.pgf_switches, reward=dataclasses.replace(make_pgf_config().reward, gamma=cfg.discount),
     )
-    return PGFEnv(PursuitEnv(arena_config(cfg.train_arena, cfg.train_layouts, layout_set="dev")), pgf_cfg)
+    dev_seed = {} if cfg.train_arena == 10 else dict(layout_seed=cfg.train_layout_seed)
+    env_cfg = arena_config(cfg.train_arena, cfg.train_layouts, layout_set="dev", **dev_seed)
+    return PGFEnv(PursuitEnv(env_cfg), pgf_cfg)
 
 
 # -- agents folded into the batch ---------------------------------------------------------------

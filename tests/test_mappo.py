@@ -172,6 +172,13 @@ def test_dense_training_arena_uses_dev_layouts_only():
     # the dev seeds 0..2, disjoint from the evaluation seeds
     assert tuple(pe.env.bank.seeds) == (0, 1, 2)
     assert all(seed < layout.EVAL_SEED_OFFSET for seed in pe.env.bank.seeds)
+    # a fine-tune's bank away from the dev seeds 0..49 that `evaluate --layout-set dev` uses
+    pe = mappo.make_env(mappo.make_train_config("default", train_arena=15, train_layouts=2, train_layout_seed=1000))
+    assert tuple(pe.env.bank.seeds) == (1000, 1001)
+    with pytest.raises(ValueError, match="needs train_arena=15 or 20"):
+        mappo.make_train_config("default", train_layout_seed=5)
+    with pytest.raises(ValueError, match="stay below the evaluation seeds"):
+        mappo.make_env(mappo.make_train_config("default", train_arena=15, train_layouts=2, train_layout_seed=layout.EVAL_SEED_OFFSET - 1))
 
 
 @pytest.fixture(scope="module")
