@@ -10,7 +10,8 @@ import pytest
 from pgf_mjx import checkpoint, evaluate
 
 ROOT = Path(__file__).resolve().parents[1]
-COMMITTED = sorted(p.parent.name for p in (ROOT / "checkpoints").glob("*/policy.json"))
+# Table I's policies (checkpoints/METHOD) and the 20x20 fine-tunes (checkpoints/ft20/METHOD)
+COMMITTED = sorted(p.parent.relative_to(ROOT / "checkpoints").as_posix() for p in (ROOT / "checkpoints").rglob("policy.json"))
 
 
 def test_every_learned_method_has_a_committed_checkpoint():
@@ -25,7 +26,9 @@ def test_committed_checkpoint_loads_and_its_runtime_step_equals_policy_step(name
     `policy_step` (policy arrays as arguments) gives Policy.step's hidden states and actions."""
     policy = checkpoint.load_policy(ROOT / "checkpoints" / name)
     assert policy.mean.shape == (53,)
-    methods = [m for m, spec in evaluate.METHODS.items() if spec.checkpoint == name and not spec.switches]
+    base = name.rsplit("/", 1)[-1]  # ft20/euclidean: the euclidean method, fine-tuned
+    methods = [m for m, spec in evaluate.METHODS.items() if spec.checkpoint == base and not spec.switches]
+    assert methods, f"checkpoints/{name}: no method of evaluate.METHODS uses a policy named {base}"
     for m in methods:  # the policy's training switches are the method's (pgf_mjx.mappo.METHODS)
         from pgf_mjx import mappo
 
