@@ -4,6 +4,7 @@
     python -m pgf_mjx.evaluate --methods pgf_mappo --policy pgf_mappo=runs/table1/pgf_mappo   # another checkpoint
     python -m pgf_mjx.evaluate --methods all mine --policy mine=runs/mine   # an extra row
     python -m pgf_mjx.evaluate --methods pgf_mappo pid --sizes 20 --layout-set dev   # choose: results/eval_dev
+    python -m pgf_mjx.evaluate --methods pid pgf_mappo euclidean vanilla_mappo --checkpoints checkpoints/ft20 --out results/ft20   # the 20x20 fine-tunes
 
 Frozen before any evaluation: the evader and the settings of curriculum stage 5 (R_fov 2.0 m,
 evader 1.3 m/s), T_max 512; the starts of `rule_eval.starts` (10x10: the fixed training map with
@@ -98,9 +99,10 @@ def policy_step(nets, w: dict, h, obs):
     return h, nets.dist.mode(logits) * w["scale"]
 
 
-def make_policy_rollout(pe, nets, n: int, steps: int):
+def make_policy_rollout(pe, nets, n: int, steps: int, record=None):
     """jit(weights, layout, pose, keys) -> the last state of `n` episodes of a recurrent policy
-    (finished episodes frozen, with their hidden state)."""
+    (finished episodes frozen, with their hidden state); with `record` (batched state after a
+    step -> pytree), (last state, the records of every step stacked on a leading time axis)."""
     import jax
     import jax.numpy as jp
 
@@ -114,27 +116,29 @@ def make_policy_rollout(pe, nets, n: int, steps: int):
             h2, action = policy_step(nets, w, h, mappo.batchify(s.obs))
             nxt = wrappers.freeze_done(s, jax.vmap(pe.step)(s, mappo.unbatchify(action, a)))
             h2 = jp.where(mappo.per_agent(s.done, a)[:, None], h, h2)
-            return (nxt, h2), None
+            return (nxt, h2), None if record is None else record(nxt)
 
         s0 = jax.vmap(pe.reset_to)(lay, pose, keys)
-        (last, _), _ = jax.lax.scan(body, (s0, nets.initial_hidden(n * a)), None, steps)
-        return last
+        (last, _), trace = jax.lax.scan(body, (s0, nets.initial_hidden(n * a)), None, steps)
+        return last if record is None else (last, trace)
 
     return jax.jit(run)
 
 
-def make_rule_rollout(pe, n: int, steps: int):
-    """The PID (Rule) controller on the same starts (weights unused)."""
+def make_rule_rollout(pe, n: int, steps: int, record=None):
+    """The PID (Rule) controller on the same starts (weights unused); `record` as in
+    `make_policy_rollout`."""
     import jax
 
     from pgf_mjx import pid, wrappers
 
     def run(w, lay, pose, keys):
         def body(s, _):
-            return wrappers.freeze_done(s, jax.vmap(pe.step)(s, jax.vmap(lambda x: pid.pid_action(pe, x))(s))), None
+            nxt = wrappers.freeze_done(s, jax.vmap(pe.step)(s, jax.vmap(lambda x: pid.pid_action(pe, x))(s)))
+            return nxt, None if record is None else record(nxt)
 
-        last, _ = jax.lax.scan(body, jax.vmap(pe.reset_to)(lay, pose, keys), None, steps)
-        return last
+        last, trace = jax.lax.scan(body, jax.vmap(pe.reset_to)(lay, pose, keys), None, steps)
+        return last if record is None else (last, trace)
 
     return jax.jit(run)
 
@@ -352,6 +356,9 @@ def main(argv=None) -> None:
     p.add_argument("--merge", nargs="+", default=None, metavar="SOURCE",
                    help="only merge earlier runs (folders, or rule_eval's pid_table.json) into one table under --out")
     args = p.parse_args(argv)
+    if args.out is None and args.checkpoints != p.get_default("checkpoints") and not args.merge:
+        p.error(f"--checkpoints {args.checkpoints} holds other policies than Table I's: give --out (the default, "
+                "results/eval, is the committed Table I)")
     if args.out is None:  # a dev run never overwrites the committed Table I
         args.out = "results/eval" if args.layout_set == "eval" else "results/eval_dev"
     if args.merge:

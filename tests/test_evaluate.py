@@ -44,6 +44,24 @@ def test_committed_checkpoint_loads_and_its_runtime_step_equals_policy_step(name
     assert np.all(np.abs(np.asarray(a)) <= np.array([0.6, 0.4]) + 1e-6)
 
 
+def test_dense_fine_tunes_trained_away_from_the_dev_and_evaluation_layouts():
+    """A committed policy trained on dense layouts used dev seeds that neither `evaluate
+    --layout-set dev` (seeds 0..49, which chose it) nor Table I (EVAL_SEED_OFFSET + i) uses."""
+    import json
+
+    from pgf_mjx import layout
+
+    dense = 0
+    for name in COMMITTED:
+        cfg = json.loads((ROOT / "checkpoints" / name / "policy.json").read_text())["config"]
+        if cfg.get("train_arena", 10) == 10:
+            continue
+        dense += 1
+        first, n = cfg["train_layout_seed"], cfg["train_layouts"]
+        assert 50 <= first and first + n <= layout.EVAL_SEED_OFFSET, (name, first, n)
+    assert dense == sum(name.startswith("ft20/") for name in COMMITTED)
+
+
 def test_unknown_method_is_an_error_listing_the_methods():
     with pytest.raises(ValueError, match="methods: all, pid"):
         evaluate.resolve(["pgf"])
@@ -70,7 +88,7 @@ def test_evaluation_is_deterministic_and_shares_starts():
     assert evaluate.starts_digest(other.lay, other.pose, other.keys) != rows[0]["starts"]
 
 
-def test_dev_layout_set_gives_other_dense_layouts_than_evaluation(tmp_path):
+def test_dev_layout_set_gives_other_dense_layouts_than_evaluation(tmp_path, monkeypatch, capsys):
     """`--layout-set dev` (choosing between policies) draws the dense layouts from the training
     seeds: other spawns, and a rollout env (its own compile-cache entry) on other obstacles, with
     the same headings and keys; its tables never merge into Table I."""
@@ -85,6 +103,14 @@ def test_dev_layout_set_gives_other_dense_layouts_than_evaluation(tmp_path):
     assert not np.array_equal(np.asarray(pe_ev._free), np.asarray(pe_dev._free))  # other obstacles
     with pytest.raises(SystemExit):
         evaluate.main(["--layout-set", "train"])
+
+    def ran(*a, **k):
+        raise AssertionError("evaluated: --checkpoints without --out must be refused first")
+
+    monkeypatch.setattr(evaluate, "evaluate", ran)
+    with pytest.raises(SystemExit):  # other policies never land in results/eval by default
+        evaluate.main(["--checkpoints", "checkpoints/ft20", "--methods", "pid"])
+    assert "give --out" in capsys.readouterr().err
     (tmp_path / "table1.json").write_text(json.dumps({"device": "cpu", "args": {"layout_set": "dev"}, "rows": []}))
     with pytest.raises(ValueError, match="only evaluation-layout runs merge"):
         evaluate.merge([str(tmp_path)], tmp_path / "out")

@@ -177,8 +177,17 @@ def test_dense_training_arena_uses_dev_layouts_only():
     assert tuple(pe.env.bank.seeds) == (1000, 1001)
     with pytest.raises(ValueError, match="needs train_arena=15 or 20"):
         mappo.make_train_config("default", train_layout_seed=5)
+    with pytest.raises(ValueError, match="stay below the evaluation seeds"):  # caught with the config, before a run starts
+        mappo.make_train_config("default", train_arena=15, train_layouts=2, train_layout_seed=layout.EVAL_SEED_OFFSET - 1)
+    from pgf_mjx.config import arena_config
+
+    assert arena_config(15, 2, layout_set="dev", layout_seed=layout.EVAL_SEED_OFFSET - 2).layout_seed == layout.EVAL_SEED_OFFSET - 2
     with pytest.raises(ValueError, match="stay below the evaluation seeds"):
-        mappo.make_env(mappo.make_train_config("default", train_arena=15, train_layouts=2, train_layout_seed=layout.EVAL_SEED_OFFSET - 1))
+        arena_config(15, 2, layout_set="dev", layout_seed=layout.EVAL_SEED_OFFSET - 1)
+    with pytest.raises(ValueError, match="only applies to layout_set='dev'"):
+        arena_config(15, 2, layout_seed=5)  # the evaluation bank has no seed to move
+    with pytest.raises(ValueError, match="only applies to layout_set='dev'"):
+        arena_config(10, layout_seed=5)
 
 
 @pytest.fixture(scope="module")

@@ -1,0 +1,137 @@
+"""Why episodes fail: every episode of one method, on the Table I starts, sorted into captured,
+seen and lost (the target was detected at least once, then escaped) and never seen (no pursuer
+ever had it in its field of view), with the pursuer-target distances that explain the split.
+
+    python -m pgf_mjx.anatomy --method pid --size 15 --episodes 64 --layout-set dev --seed 11
+    python -m pgf_mjx.anatomy --method pgf_mappo --checkpoints checkpoints/ft20 --size 15 --layout-set dev
+
+Per episode (until it ends): the first step the target is visible (-1: never), the steps it is
+visible, the closest any pursuer comes to it, the steps some pursuer is within R_fov of it (in
+view or occluded), and the steps the evader perceives a pursuer (it flees then). The starts,
+headings and evader keys are `evaluate`'s for the same --size, --layouts, --episodes, --seed and
+--layout-set; choose on dev layouts, never on the evaluation ones.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+
+OUTCOMES = ("captured", "seen_lost", "never_seen")
+
+
+def trace_step(pe, s) -> dict:
+    """What a batched PGF state after one step records: target visible to some pursuer, the
+    evader perceiving some pursuer, the closest pursuer's distance, R_fov, and the episode's end."""
+    import jax.numpy as jp
+
+    n = pe.n_pursuers
+    gap = jp.linalg.norm(s.env.pose[:, :n, :2] - s.env.pose[:, n:, :2], axis=-1)
+    return {"seen": jp.any(s.env.sensors.target_visible, axis=-1), "evader_sees": jp.any(s.env.sensors.evader_sees, axis=-1),
+            "distance": jp.min(gap, axis=-1), "r_fov": s.env.params.r_fov, "done": s.done}
+
+
+def classify(captured, seen, evader_sees, distance, r_fov, done) -> list[dict]:
+    """Per-episode anatomy from a (T, E) trace (`trace_step` stacked over T steps; `done` after
+    each step) and the episodes' `captured` (E,): steps count while the episode runs, i.e. up to
+    and including the step that ends it."""
+    captured = np.asarray(captured, bool)
+    seen, evader_sees, done = (np.asarray(x, bool) for x in (seen, evader_sees, done))
+    distance, r_fov = np.asarray(distance, float), np.asarray(r_fov, float)
+    if seen.ndim != 2 or seen.shape[1] != captured.shape[0]:
+        raise ValueError(f"trace must be (steps, episodes) with episodes = {captured.shape[0]}, got {seen.shape}")
+    # a step counts while the episode was running before it (the ending step included)
+    live = ~np.vstack([np.zeros((1, seen.shape[1]), bool), done[:-1]])
+    out = []
+    for e in range(captured.shape[0]):
+        on = live[:, e]
+        vis = seen[:, e] & on
+        first = int(np.argmax(vis)) if vis.any() else -1
+        outcome = "captured" if captured[e] else ("seen_lost" if first >= 0 else "never_seen")
+        out.append({
+            "episode": e, "outcome": outcome, "first_seen": first, "seen_steps": int(vis.sum()),
+            "min_distance": float(distance[on, e].min()) if on.any() else float("nan"),
+            "steps_within_r_fov": int((on & (distance[:, e] < r_fov[:, e])).sum()),
+            "evader_sees_steps": int((on & evader_sees[:, e]).sum()), "steps": int(on.sum()),
+        })
+    return out
+
+
+def summary(episodes: list[dict]) -> list[dict]:
+    """One row per outcome: count, share, and medians of the per-episode figures."""
+    rows = []
+    for o in OUTCOMES:
+        group = [e for e in episodes if e["outcome"] == o]
+        med = lambda k: float(np.median([e[k] for e in group])) if group else None  # noqa: E731
+        rows.append({"outcome": o, "episodes": len(group), "share": len(group) / max(1, len(episodes)),
+                     **{f"median_{k}": med(k) for k in ("min_distance", "steps_within_r_fov", "evader_sees_steps",
+                                                        "seen_steps", "steps")}})
+    return rows
+
+
+def run(method: str, size: int, episodes: int, layouts: int = 50, steps: int = 512, seed: int = 0,
+        layout_set: str = "dev", checkpoints: str = "checkpoints", policies: dict[str, str] | None = None) -> list[dict]:
+    """Per-episode anatomy of `method` (a name of `evaluate.METHODS`, or of `policies`)."""
+    import jax
+
+    from pgf_mjx import evaluate, rule_eval
+
+    policies = policies or {}
+    (method,) = evaluate.resolve([method], policies)
+    switches, policy = evaluate.method_setup(method, checkpoints, policies)
+    ev = evaluate.Evaluator(size, episodes, layouts, steps, seed, layout_set)
+    pe = rule_eval.make_envs(size, layouts, switches, {"layout_set": layout_set})
+    record = lambda s: trace_step(pe, s)  # noqa: E731
+    if policy is None:
+        fn, w = evaluate.make_rule_rollout(pe, episodes, steps, record), {}
+    else:
+        fn, w = evaluate.make_policy_rollout(pe, policy.nets, episodes, steps, record), evaluate.policy_weights(policy)
+    last, trace = jax.block_until_ready(fn(w, ev.lay, ev.pose, ev.keys))
+    return classify(last.env.terminated, trace["seen"], trace["evader_sees"], trace["distance"], trace["r_fov"], trace["done"])
+
+
+def main(argv=None) -> None:
+    from pgf_mjx import evaluate
+
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--method", default="pid", help=f"one of: {', '.join(evaluate.METHODS)} (or a --policy NAME)")
+    p.add_argument("--size", type=int, default=15, choices=[10, 15, 20])
+    p.add_argument("--episodes", type=int, default=64)
+    p.add_argument("--layouts", type=int, default=50)
+    p.add_argument("--steps", type=int, default=512, help="T_max")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--layout-set", default="dev", choices=["dev", "eval"])
+    p.add_argument("--checkpoints", default="checkpoints")
+    p.add_argument("--policy", action="append", default=[], metavar="NAME=DIR")
+    p.add_argument("--out", default=None, help="a JSON file for the per-episode records and the summary")
+    args = p.parse_args(argv)
+    policies = {}
+    for item in args.policy:
+        if "=" not in item:
+            p.error(f"--policy takes NAME=DIR, got {item!r}")
+        name, path = item.split("=", 1)
+        policies[name] = path
+    try:
+        episodes = run(args.method, args.size, args.episodes, args.layouts, args.steps, args.seed, args.layout_set,
+                       args.checkpoints, policies)
+    except (ValueError, FileNotFoundError) as e:
+        p.error(str(e))
+    rows = summary(episodes)
+    print(f"{args.method}, {args.size}x{args.size}, {args.episodes} episodes, {args.layout_set} layouts, seed {args.seed}")
+    print("| outcome | episodes | share | median closest distance (m) | median steps within R_fov "
+          "| median steps the evader perceives a pursuer | median steps target seen |")
+    print("|---|---|---|---|---|---|---|")
+    fmt = lambda x: "-" if x is None else f"{x:.2f}" if isinstance(x, float) and x % 1 else f"{x:g}"  # noqa: E731
+    for r in rows:
+        print(f"| {r['outcome']} | {r['episodes']} | {r['share']:.1%} | {fmt(r['median_min_distance'])} "
+              f"| {fmt(r['median_steps_within_r_fov'])} | {fmt(r['median_evader_sees_steps'])} | {fmt(r['median_seen_steps'])} |")
+    if args.out:
+        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.out).write_text(json.dumps({"args": vars(args), "summary": rows, "episodes": episodes}, indent=1))
+
+
+if __name__ == "__main__":
+    main()

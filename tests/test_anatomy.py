@@ -1,0 +1,46 @@
+"""Failure anatomy (pgf_mjx.anatomy): the per-episode split into captured / seen and lost / never
+seen, on hand-made traces (steps after an episode ends never count)."""
+
+import numpy as np
+import pytest
+
+from pgf_mjx import anatomy
+
+T, F = True, False
+
+
+def test_classify_hand_made_episodes():
+    # 4 steps x 3 episodes: 0 captured on step 2 (seen on step 1; the frozen step 3 "sees" it again),
+    # 1 seen on step 1 and lost (runs to the end), 2 never seen and ends on step 2
+    seen = [[F, F, F], [T, T, F], [F, F, F], [T, F, F]]
+    done = [[F, F, F], [F, F, F], [T, F, T], [T, F, T]]
+    evader_sees = [[T, F, F], [T, F, F], [T, T, F], [T, T, T]]
+    distance = np.array([[3.0, 5.0, 1.0], [1.5, 1.9, 2.5], [0.5, 2.5, 3.0], [0.5, 3.0, 0.1]])
+    r_fov = np.full((4, 3), 2.0)
+    eps = anatomy.classify([T, F, F], seen, evader_sees, distance, r_fov, done)
+    assert [e["outcome"] for e in eps] == ["captured", "seen_lost", "never_seen"]
+    assert [e["first_seen"] for e in eps] == [1, 1, -1]
+    assert [e["seen_steps"] for e in eps] == [1, 1, 0]
+    assert [e["steps"] for e in eps] == [3, 4, 3]
+    assert [e["min_distance"] for e in eps] == [0.5, 1.9, 1.0]  # episode 2's 0.1 came after its end
+    assert [e["steps_within_r_fov"] for e in eps] == [2, 1, 1]
+    assert [e["evader_sees_steps"] for e in eps] == [3, 2, 0]
+    rows = {r["outcome"]: r for r in anatomy.summary(eps)}
+    assert [rows[o]["episodes"] for o in anatomy.OUTCOMES] == [1, 1, 1]
+    assert rows["never_seen"]["median_min_distance"] == 1.0
+    assert rows["captured"]["share"] == pytest.approx(1 / 3)
+
+
+def test_classify_rejects_a_trace_of_other_episodes():
+    with pytest.raises(ValueError, match="episodes = 2"):
+        anatomy.classify([T, F], np.zeros((4, 3), bool), np.zeros((4, 3), bool), np.zeros((4, 3)), np.ones((4, 3)),
+                         np.zeros((4, 3), bool))
+
+
+def test_cli_bad_arguments_are_errors_before_anything_compiles(capsys):
+    with pytest.raises(SystemExit):
+        anatomy.main(["--policy", "nodir"])
+    assert "NAME=DIR" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        anatomy.main(["--method", "nope"])
+    assert "methods: all, pid" in capsys.readouterr().err
