@@ -7,7 +7,7 @@
 #
 # Starts from checkpoints/METHOD; each run folder is RUN_ROOT/METHOD. Copy a policy to
 # checkpoints/ft20/METHOD and evaluate with `python -m pgf_mjx.evaluate --checkpoints checkpoints/ft20
-# --methods pid METHOD ... --out results/eval_ft20` (see the README, "Fine-tuned on 20x20 dev layouts").
+# --methods pid METHOD ... --out DIR` (see the README, "Fine-tuned on 20x20 dev layouts").
 set -euo pipefail
 root=${1:?usage: train/ft20.sh RUN_ROOT [METHOD ...]}
 shift
