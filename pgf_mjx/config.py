@@ -73,18 +73,14 @@ class EnvConfig:
             )
         if self.n_layouts < 1:
             raise ValueError(f"n_layouts must be >= 1, got {self.n_layouts}")
-        from pgf_mjx.layout import EVAL_SEED_OFFSET
+        from pgf_mjx.layout import check_dev_seeds
 
         if self.layout_seed != 0 and self.layout_set != "dev":
             raise ValueError(
                 f"layout_seed={self.layout_seed} only applies to layout_set='dev', got {self.layout_set!r} "
                 "(10 m is the one fixed map; dev banks are 15 or 20 m)"
             )
-        if not (isinstance(self.layout_seed, int) and 0 <= self.layout_seed <= EVAL_SEED_OFFSET - self.n_layouts):
-            raise ValueError(
-                f"layout_seed must be an integer in [0, {EVAL_SEED_OFFSET - self.n_layouts}] so the dev seeds "
-                f"layout_seed..layout_seed+n_layouts-1 stay below the evaluation seeds ({EVAL_SEED_OFFSET}), got {self.layout_seed!r}"
-            )
+        check_dev_seeds(self.layout_seed, self.n_layouts, "layout_seed")
         if not 0 < self.fov_half_angle <= math.pi:
             raise ValueError(f"fov_half_angle must be in (0, pi], got {self.fov_half_angle}")
 

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 from collections.abc import Sequence
 
 import numpy as np
@@ -142,6 +143,16 @@ def training_layout() -> Layout:
     centers = np.array([[3.0, 3.0], [7.0, 3.0], [3.0, 7.0], [7.0, 7.0]])
     radii = np.full(4, 0.7)
     return Layout(10.0, centers, radii, seed=None)
+
+
+def check_dev_seeds(first: int, n: int, key: str = "layout_seed") -> None:
+    """A bank of dev seeds first..first+n-1 must stay below the evaluation seeds: a clear error
+    naming `key` (the config field that set `first`) otherwise."""
+    if isinstance(first, bool) or not isinstance(first, numbers.Integral) or not 0 <= first <= EVAL_SEED_OFFSET - n:
+        raise ValueError(
+            f"{key} must be an integer in [0, {EVAL_SEED_OFFSET - n}] so the dev seeds {key}..{key}+{n - 1} "
+            f"stay below the evaluation seeds ({EVAL_SEED_OFFSET}), got {first!r}"
+        )
 
 
 def _check_seed(seed: int) -> int:

@@ -125,13 +125,9 @@ class TrainConfig:
             raise ValueError(f"train_layouts must be >= 1, got {self.train_layouts}")
         if self.train_layout_seed != 0 and self.train_arena == 10:
             raise ValueError(f"train_layout_seed={self.train_layout_seed} needs train_arena=15 or 20 (10 is the one fixed map)")
-        from pgf_mjx.layout import EVAL_SEED_OFFSET
+        from pgf_mjx.layout import check_dev_seeds
 
-        if not (isinstance(self.train_layout_seed, int) and 0 <= self.train_layout_seed <= EVAL_SEED_OFFSET - self.train_layouts):
-            raise ValueError(
-                f"train_layout_seed must be an integer in [0, {EVAL_SEED_OFFSET - self.train_layouts}] so the dev seeds "
-                f"train_layout_seed..+train_layouts-1 stay below the evaluation seeds ({EVAL_SEED_OFFSET}), got {self.train_layout_seed!r}"
-            )
+        check_dev_seeds(self.train_layout_seed, self.train_layouts, "train_layout_seed")
         if len(self.stage_steps) != curriculum.N_STAGES:
             raise ValueError(f"stage_steps needs {curriculum.N_STAGES} budgets (one per stage), got {self.stage_steps}")
         if not 0 <= self.first_stage < curriculum.N_STAGES:
