@@ -108,12 +108,7 @@ def main(argv=None) -> None:
     p.add_argument("--policy", action="append", default=[], metavar="NAME=DIR")
     p.add_argument("--out", default=None, help="a JSON file for the per-episode records and the summary")
     args = p.parse_args(argv)
-    policies = {}
-    for item in args.policy:
-        if "=" not in item:
-            p.error(f"--policy takes NAME=DIR, got {item!r}")
-        name, path = item.split("=", 1)
-        policies[name] = path
+    policies = evaluate.parse_policies(p, args.policy)
     try:
         episodes = run(args.method, args.size, args.episodes, args.layouts, args.steps, args.seed, args.layout_set,
                        args.checkpoints, policies)

@@ -211,6 +211,18 @@ class Evaluator:
         }
 
 
+def parse_policies(parser, items: list[str]) -> dict[str, str]:
+    """--policy NAME=DIR pairs of a command line as {NAME: DIR}; a malformed pair is
+    `parser.error`."""
+    policies = {}
+    for item in items:
+        if "=" not in item:
+            parser.error(f"--policy takes NAME=DIR, got {item!r}")
+        name, path = item.split("=", 1)
+        policies[name] = path
+    return policies
+
+
 def method_setup(name: str, checkpoints: str, policies: dict[str, str]):
     """(PGF switches, policy or None) of a method."""
     from pgf_mjx import checkpoint
@@ -366,12 +378,7 @@ def main(argv=None) -> None:
         print((Path(args.out) / "table1.md").read_text())
         print(f"{len(rows)} rows")
         return
-    policies = {}
-    for item in args.policy:
-        if "=" not in item:
-            p.error(f"--policy takes NAME=DIR, got {item!r}")
-        k, v = item.split("=", 1)
-        policies[k] = v
+    policies = parse_policies(p, args.policy)
     try:
         methods = resolve(args.methods, policies)
     except ValueError as e:

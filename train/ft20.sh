@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Fine-tune the committed Table I policies on 20x20 dense dev layouts (seeds 1000-1063, disjoint
 # from `evaluate --layout-set dev`'s 0-49 and from the evaluation seeds), stage 5 only, 12M env
-# steps each (96 updates of the table1 preset), one after another.
+# steps each (96 updates of the table1 preset), one after another: the runs behind checkpoints/ft20.
 #
 #   train/ft20.sh RUN_ROOT [METHOD ...]     # default: pgf_mappo euclidean vanilla_mappo mappo_rnd
 #
@@ -9,12 +9,5 @@
 # checkpoints/ft20/METHOD and evaluate with `python -m pgf_mjx.evaluate --checkpoints checkpoints/ft20
 # --methods pid METHOD ... --out DIR` (see the README, "Fine-tuned on 20x20 dev layouts").
 set -euo pipefail
-root=${1:?usage: train/ft20.sh RUN_ROOT [METHOD ...]}
-shift
-methods=("$@")
-[ ${#methods[@]} -gt 0 ] || methods=(pgf_mappo euclidean vanilla_mappo mappo_rnd)
-cd "$(dirname "$0")/.."
-for m in "${methods[@]}"; do
-  python3 train/mjx_train.py --preset table1 --method "$m" train_arena=20 train_layout_seed=1000 \
-    init_policy="checkpoints/$m" first_stage=4 stage_steps=0,0,0,0,12e6 --run-dir "$root/$m"
-done
+exec "$(dirname "$0")/table1.sh" "${@:?usage: train/ft20.sh RUN_ROOT [METHOD ...]}" -- train_arena=20 \
+  train_layout_seed=1000 "init_policy=checkpoints/{method}" first_stage=4 stage_steps=0,0,0,0,12e6
