@@ -5,9 +5,10 @@ ever had it in its field of view), with the pursuer-target distances that explai
     python -m pgf_mjx.anatomy --method pid --size 15 --episodes 64 --layout-set dev --seed 11
     python -m pgf_mjx.anatomy --method pgf_mappo --checkpoints checkpoints/ft20 --size 15 --layout-set dev
 
-Per episode (until it ends): the first step the target is visible (-1: never), the steps it is
-visible, the closest any pursuer comes to it, the steps some pursuer is within R_fov of it (in
-view or occluded), and the steps the evader perceives a pursuer (it flees then). The starts,
+Per episode (until it ends; each figure is read from the state after a step, so the spawn state
+itself is not counted): the first step the target is visible (-1: never), the steps it is visible,
+the closest any pursuer comes to it, the steps some pursuer is within R_fov of it (in view or
+occluded), and the steps the evader perceives a pursuer (it flees then). The starts,
 headings and evader keys are `evaluate`'s for the same --size, --layouts, --episodes, --seed and
 --layout-set; choose on dev layouts, never on the evaluation ones.
 """
@@ -72,25 +73,37 @@ def summary(episodes: list[dict]) -> list[dict]:
     return rows
 
 
+def setup(method: str, checkpoints: str = "checkpoints", policies: dict[str, str] | None = None):
+    """(PGF switches, policy or None) of one method (a name of `evaluate.METHODS`, or of
+    `policies`); an unknown name, "all" or a missing checkpoint is a ValueError / FileNotFoundError."""
+    from pgf_mjx import evaluate
+
+    names = evaluate.resolve([method], policies or {})
+    if len(names) != 1:
+        raise ValueError(f"anatomy runs one method at a time, got {method!r}")
+    return evaluate.method_setup(names[0], checkpoints, policies or {})
+
+
 def run(method: str, size: int, episodes: int, layouts: int = 50, steps: int = 512, seed: int = 0,
-        layout_set: str = "dev", checkpoints: str = "checkpoints", policies: dict[str, str] | None = None) -> list[dict]:
-    """Per-episode anatomy of `method` (a name of `evaluate.METHODS`, or of `policies`)."""
+        layout_set: str = "dev", checkpoints: str = "checkpoints", policies: dict[str, str] | None = None) -> tuple[list[dict], str]:
+    """(per-episode anatomy, hash of the starts as `evaluate` reports it) of one method."""
     import jax
 
     from pgf_mjx import evaluate, rule_eval
 
-    policies = policies or {}
-    (method,) = evaluate.resolve([method], policies)
-    switches, policy = evaluate.method_setup(method, checkpoints, policies)
+    switches, policy = setup(method, checkpoints, policies)
     ev = evaluate.Evaluator(size, episodes, layouts, steps, seed, layout_set)
     pe = rule_eval.make_envs(size, layouts, switches, {"layout_set": layout_set})
+    if policy is not None and pe.observation_size != policy.mean.shape[0]:
+        raise ValueError(f"the policy takes {policy.mean.shape[0]} observations, the env gives {pe.observation_size}")
     record = lambda s: trace_step(pe, s)  # noqa: E731
     if policy is None:
         fn, w = evaluate.make_rule_rollout(pe, episodes, steps, record), {}
     else:
         fn, w = evaluate.make_policy_rollout(pe, policy.nets, episodes, steps, record), evaluate.policy_weights(policy)
     last, trace = jax.block_until_ready(fn(w, ev.lay, ev.pose, ev.keys))
-    return classify(last.env.terminated, trace["seen"], trace["evader_sees"], trace["distance"], trace["r_fov"], trace["done"])
+    episodes_ = classify(last.env.terminated, trace["seen"], trace["evader_sees"], trace["distance"], trace["r_fov"], trace["done"])
+    return episodes_, evaluate.starts_digest(ev.lay, ev.pose, ev.keys)
 
 
 def main(argv=None) -> None:
@@ -110,12 +123,13 @@ def main(argv=None) -> None:
     args = p.parse_args(argv)
     policies = evaluate.parse_policies(p, args.policy)
     try:
-        episodes = run(args.method, args.size, args.episodes, args.layouts, args.steps, args.seed, args.layout_set,
-                       args.checkpoints, policies)
+        setup(args.method, args.checkpoints, policies)
     except (ValueError, FileNotFoundError) as e:
         p.error(str(e))
+    episodes, starts = run(args.method, args.size, args.episodes, args.layouts, args.steps, args.seed, args.layout_set,
+                           args.checkpoints, policies)
     rows = summary(episodes)
-    print(f"{args.method}, {args.size}x{args.size}, {args.episodes} episodes, {args.layout_set} layouts, seed {args.seed}")
+    print(f"{args.method}, {args.size}x{args.size}, {args.episodes} episodes, {args.layout_set} layouts, seed {args.seed}, starts {starts}")
     print("| outcome | episodes | share | median closest distance (m) | median steps within R_fov "
           "| median steps the evader perceives a pursuer | median steps target seen |")
     print("|---|---|---|---|---|---|---|")
@@ -125,7 +139,7 @@ def main(argv=None) -> None:
               f"| {fmt(r['median_steps_within_r_fov'])} | {fmt(r['median_evader_sees_steps'])} | {fmt(r['median_seen_steps'])} |")
     if args.out:
         Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.out).write_text(json.dumps({"args": vars(args), "summary": rows, "episodes": episodes}, indent=1))
+        Path(args.out).write_text(json.dumps({"args": vars(args), "starts": starts, "summary": rows, "episodes": episodes}, indent=1))
 
 
 if __name__ == "__main__":

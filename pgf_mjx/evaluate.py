@@ -1,7 +1,7 @@
 """Table I: every method on the same evaluation maps, spawns and keys.
 
     python -m pgf_mjx.evaluate --methods all --sizes 10 15 20 --episodes 200 --out results/eval
-    python -m pgf_mjx.evaluate --methods pgf_mappo --policy pgf_mappo=runs/table1/pgf_mappo   # another checkpoint
+    python -m pgf_mjx.evaluate --methods pgf_mappo --policy pgf_mappo=runs/table1/pgf_mappo --out results/other   # another checkpoint
     python -m pgf_mjx.evaluate --methods all mine --policy mine=runs/mine   # an extra row
     python -m pgf_mjx.evaluate --methods pgf_mappo pid --sizes 20 --layout-set dev   # choose: results/eval_dev
     python -m pgf_mjx.evaluate --methods pid pgf_mappo euclidean vanilla_mappo --checkpoints checkpoints/ft20 --out results/ft20   # the 20x20 fine-tunes
@@ -368,9 +368,12 @@ def main(argv=None) -> None:
     p.add_argument("--merge", nargs="+", default=None, metavar="SOURCE",
                    help="only merge earlier runs (folders, or rule_eval's pid_table.json) into one table under --out")
     args = p.parse_args(argv)
-    if args.out is None and args.checkpoints != p.get_default("checkpoints") and not args.merge:
-        p.error(f"--checkpoints {args.checkpoints} holds other policies than Table I's: give --out (the default, "
-                "results/eval, is the committed Table I)")
+    policies = parse_policies(p, args.policy)
+    if args.out is None and args.layout_set == "eval" and not args.merge:
+        replaced = sorted(k for k in policies if k in METHODS)
+        if args.checkpoints != p.get_default("checkpoints") or replaced:
+            other = f"--checkpoints {args.checkpoints}" if not replaced else f"--policy {', '.join(replaced)}"
+            p.error(f"{other} swaps Table I's policies: give --out (the default, results/eval, is the committed Table I)")
     if args.out is None:  # a dev run never overwrites the committed Table I
         args.out = "results/eval" if args.layout_set == "eval" else "results/eval_dev"
     if args.merge:
@@ -378,7 +381,6 @@ def main(argv=None) -> None:
         print((Path(args.out) / "table1.md").read_text())
         print(f"{len(rows)} rows")
         return
-    policies = parse_policies(p, args.policy)
     try:
         methods = resolve(args.methods, policies)
     except ValueError as e:

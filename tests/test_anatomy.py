@@ -1,6 +1,8 @@
 """Failure anatomy (pgf_mjx.anatomy): the per-episode split into captured / seen and lost / never
 seen, on hand-made traces (steps after an episode ends never count)."""
 
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 
@@ -31,6 +33,23 @@ def test_classify_hand_made_episodes():
     assert rows["captured"]["share"] == pytest.approx(1 / 3)
 
 
+def test_trace_step_reads_the_sensors_and_the_closest_pursuer():
+    """`trace_step` on a stand-in batched state (2 envs, 2 pursuers + evader): no compile needed."""
+    import jax.numpy as jp
+
+    env = SimpleNamespace(
+        pose=jp.array([[[0.0, 0.0, 0.0], [3.0, 0.0, 0.0], [4.0, 0.0, 0.0]],
+                       [[0.0, 0.0, 0.0], [0.0, 5.0, 0.0], [0.0, 2.0, 0.0]]]),
+        sensors=SimpleNamespace(target_visible=jp.array([[F, T], [F, F]]), evader_sees=jp.array([[F, F], [T, F]])),
+        params=SimpleNamespace(r_fov=jp.array([2.0, 2.0])),
+    )
+    rec = anatomy.trace_step(SimpleNamespace(n_pursuers=2), SimpleNamespace(env=env, done=jp.array([F, T])))
+    np.testing.assert_array_equal(np.asarray(rec["seen"]), [T, F])
+    np.testing.assert_array_equal(np.asarray(rec["evader_sees"]), [F, T])
+    np.testing.assert_allclose(np.asarray(rec["distance"]), [1.0, 2.0])
+    np.testing.assert_array_equal(np.asarray(rec["done"]), [F, T])
+
+
 def test_classify_rejects_a_trace_of_other_episodes():
     with pytest.raises(ValueError, match="episodes = 2"):
         anatomy.classify([T, F], np.zeros((4, 3), bool), np.zeros((4, 3), bool), np.zeros((4, 3)), np.ones((4, 3)),
@@ -44,3 +63,8 @@ def test_cli_bad_arguments_are_errors_before_anything_compiles(capsys):
     with pytest.raises(SystemExit):
         anatomy.main(["--method", "nope"])
     assert "methods: all, pid" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        anatomy.main(["--method", "all"])
+    assert "one method at a time" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        anatomy.main(["--method", "pgf_mappo", "--checkpoints", "no/such/folder"])

@@ -108,9 +108,10 @@ def test_dev_layout_set_gives_other_dense_layouts_than_evaluation(tmp_path, monk
         raise AssertionError("evaluated: --checkpoints without --out must be refused first")
 
     monkeypatch.setattr(evaluate, "evaluate", ran)
-    with pytest.raises(SystemExit):  # other policies never land in results/eval by default
-        evaluate.main(["--checkpoints", "checkpoints/ft20", "--methods", "pid"])
-    assert "give --out" in capsys.readouterr().err
+    for argv in (["--checkpoints", "checkpoints/ft20"], ["--policy", "pgf_mappo=checkpoints/ft20/pgf_mappo"]):
+        with pytest.raises(SystemExit):  # other policies never land in results/eval by default
+            evaluate.main(argv + ["--methods", "pid"])
+        assert "give --out" in capsys.readouterr().err
     (tmp_path / "table1.json").write_text(json.dumps({"device": "cpu", "args": {"layout_set": "dev"}, "rows": []}))
     with pytest.raises(ValueError, match="only evaluation-layout runs merge"):
         evaluate.merge([str(tmp_path)], tmp_path / "out")

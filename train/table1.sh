@@ -17,5 +17,5 @@ while [ $# -gt 0 ] && [ "$1" != "--" ]; do methods+=("$1"); shift; done
 [ ${#methods[@]} -gt 0 ] || methods=(pgf_mappo euclidean vanilla_mappo mappo_rnd)
 cd "$(dirname "$0")/.."
 for m in "${methods[@]}"; do
-  python3 train/mjx_train.py --preset table1 --method "$m" "${@//\{method\}/$m}" --run-dir "$root/$m"
+  python3 train/mjx_train.py --preset table1 --method "$m" ${@+"${@//\{method\}/$m}"} --run-dir "$root/$m"
 done
