@@ -87,23 +87,19 @@ def setup(method: str, checkpoints: str = "checkpoints", policies: dict[str, str
 def run(method: str, size: int, episodes: int, layouts: int = 50, steps: int = 512, seed: int = 0,
         layout_set: str = "dev", checkpoints: str = "checkpoints", policies: dict[str, str] | None = None) -> tuple[list[dict], str]:
     """(per-episode anatomy, hash of the starts as `evaluate` reports it) of one method."""
-    import jax
+    return run_setup(setup(method, checkpoints, policies), size, episodes, layouts, steps, seed, layout_set)
 
-    from pgf_mjx import evaluate, rule_eval
 
-    switches, policy = setup(method, checkpoints, policies)
+def run_setup(method_setup: tuple, size: int, episodes: int, layouts: int = 50, steps: int = 512, seed: int = 0,
+              layout_set: str = "dev") -> tuple[list[dict], str]:
+    """`run` of a method already set up (`setup`'s switches and policy)."""
+    from pgf_mjx import evaluate
+
+    switches, policy = method_setup
     ev = evaluate.Evaluator(size, episodes, layouts, steps, seed, layout_set)
-    pe = rule_eval.make_envs(size, layouts, switches, {"layout_set": layout_set})
-    if policy is not None and pe.observation_size != policy.mean.shape[0]:
-        raise ValueError(f"the policy takes {policy.mean.shape[0]} observations, the env gives {pe.observation_size}")
-    record = lambda s: trace_step(pe, s)  # noqa: E731
-    if policy is None:
-        fn, w = evaluate.make_rule_rollout(pe, episodes, steps, record), {}
-    else:
-        fn, w = evaluate.make_policy_rollout(pe, policy.nets, episodes, steps, record), evaluate.policy_weights(policy)
-    last, trace = jax.block_until_ready(fn(w, ev.lay, ev.pose, ev.keys))
+    last, trace = ev.trace(switches, policy, trace_step)
     episodes_ = classify(last.env.terminated, trace["seen"], trace["evader_sees"], trace["distance"], trace["r_fov"], trace["done"])
-    return episodes_, evaluate.starts_digest(ev.lay, ev.pose, ev.keys)
+    return episodes_, ev.starts
 
 
 def main(argv=None) -> None:
@@ -123,11 +119,10 @@ def main(argv=None) -> None:
     args = p.parse_args(argv)
     policies = evaluate.parse_policies(p, args.policy)
     try:
-        setup(args.method, args.checkpoints, policies)
+        method_setup = setup(args.method, args.checkpoints, policies)
     except (ValueError, FileNotFoundError) as e:
         p.error(str(e))
-    episodes, starts = run(args.method, args.size, args.episodes, args.layouts, args.steps, args.seed, args.layout_set,
-                           args.checkpoints, policies)
+    episodes, starts = run_setup(method_setup, args.size, args.episodes, args.layouts, args.steps, args.seed, args.layout_set)
     rows = summary(episodes)
     print(f"{args.method}, {args.size}x{args.size}, {args.episodes} episodes, {args.layout_set} layouts, seed {args.seed}, starts {starts}")
     print("| outcome | episodes | share | median closest distance (m) | median steps within R_fov "

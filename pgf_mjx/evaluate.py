@@ -175,17 +175,49 @@ class Evaluator:
         self.lay, self.pose = rule_eval.starts(probe, episodes, seed)
         self.keys = jax.random.split(jax.random.PRNGKey(seed + 1), episodes)
 
-    def _fn(self, switches: dict, nets):
+    @property
+    def starts(self) -> str:
+        """The hash of these starts (`starts_digest`)."""
+        return starts_digest(self.lay, self.pose, self.keys)
+
+    def _env(self, switches: dict):
         from pgf_mjx import rule_eval
 
+        return rule_eval.make_envs(self.size, self.layouts, switches, {"layout_set": self.layout_set})
+
+    def _rollout(self, pe, nets, record=None):
+        """The jitted rollout of the PID controller (`nets` None) or of a policy of `nets` on `pe`."""
+        if nets is None:
+            return make_rule_rollout(pe, self.episodes, self.steps, record)
+        return make_policy_rollout(pe, nets, self.episodes, self.steps, record)
+
+    @staticmethod
+    def _weights(pe, policy) -> dict:
+        """The rollout's policy arguments (none for PID), once the policy fits `pe`."""
+        if policy is None:
+            return {}
+        if pe.observation_size != policy.mean.shape[0]:
+            raise ValueError(f"the policy takes {policy.mean.shape[0]} observations, the env gives {pe.observation_size}")
+        return policy_weights(policy)
+
+    def _fn(self, switches: dict, nets):
         key = (self.size, self.layouts, self.layout_set, self.episodes, self.steps, tuple(sorted(switches.items())),
                None if nets is None else (nets.obs_size, repr(nets.module)))
         if key not in _COMPILED:
-            pe = rule_eval.make_envs(self.size, self.layouts, switches, {"layout_set": self.layout_set})
-            make = make_rule_rollout(pe, self.episodes, self.steps) if nets is None else \
-                make_policy_rollout(pe, nets, self.episodes, self.steps)
-            _COMPILED[key] = (pe, make, {})
+            pe = self._env(switches)
+            _COMPILED[key] = (pe, self._rollout(pe, nets), {})
         return _COMPILED[key]
+
+    def trace(self, switches: dict, policy, record):
+        """(last state, per-step records) of `policy` (None: PID) with the layer's `switches`:
+        `record(env, batched state after a step)` stacked on a leading time axis (one rollout,
+        compiled for this call only)."""
+        import jax
+
+        pe = self._env(switches)
+        w = self._weights(pe, policy)
+        fn = self._rollout(pe, None if policy is None else policy.nets, lambda s: record(pe, s))
+        return jax.block_until_ready(fn(w, self.lay, self.pose, self.keys))
 
     def run(self, switches: dict, policy=None) -> dict:
         """Per-episode outcomes of `policy` (None: PID) with the PGF layer's `switches`."""
@@ -193,9 +225,7 @@ class Evaluator:
         import numpy as np
 
         pe, fn, compiled = self._fn(switches, None if policy is None else policy.nets)
-        if policy is not None and pe.observation_size != policy.mean.shape[0]:
-            raise ValueError(f"the policy takes {policy.mean.shape[0]} observations, the env gives {pe.observation_size}")
-        w = {} if policy is None else policy_weights(policy)
+        w = self._weights(pe, policy)
         compile_s = 0.0
         if "fn" not in compiled:
             t0 = time.perf_counter()
@@ -207,7 +237,7 @@ class Evaluator:
         return {
             "captured": np.asarray(last.env.terminated), "steps": np.asarray(last.env.metrics.steps),
             "collisions": np.asarray(last.env.metrics.episode_collisions), "layout": np.asarray(self.lay),
-            "starts": starts_digest(self.lay, self.pose, self.keys), "compile_s": compile_s, "run_s": run_s,
+            "starts": self.starts, "compile_s": compile_s, "run_s": run_s,
         }
 
 

@@ -252,8 +252,7 @@ def make_env(cfg: TrainConfig):
     pgf_cfg = make_pgf_config(
         auto_reset=True, **cfg.pgf_switches, reward=dataclasses.replace(make_pgf_config().reward, gamma=cfg.discount),
     )
-    dev_seed = {} if cfg.train_arena == 10 else dict(layout_seed=cfg.train_layout_seed)
-    env_cfg = arena_config(cfg.train_arena, cfg.train_layouts, layout_set="dev", **dev_seed)
+    env_cfg = arena_config(cfg.train_arena, cfg.train_layouts, layout_set="dev", layout_seed=cfg.train_layout_seed)
     return PGFEnv(PursuitEnv(env_cfg), pgf_cfg)
 
 
