@@ -33,15 +33,25 @@ need 5-10 rounds of 8 sweeps x 7 doubling levels, ~560 sequential whole-grid ops
 shortcut relaxation needs at most 28 steps (20 on average; ~80 ms). It also has the fewest
 sequential kernels (one launch and one pass over memory per step), which is what bounds a GPU.
 Open 80x80: 16 steps (47 ms); the 10x10 training map at 40x40: 14 steps (18 ms); 0-40% random
-cell noise: up to 98 steps (250 ms) (all with the "runs" kernel below). Under `vmap` the loop runs
-until the slowest grid of the batch has converged.
+cell noise: up to 98 steps (250 ms) (all with the "runs" kernel below).
+
+Batches (`_converge`): under `vmap` a plain while loop runs every grid of the batch for as long as
+the slowest needs (on 1024 grids of the 20x20 eval layouts: 17.2 steps on average, 24 at most). The
+field is therefore one `custom_vmap` function: any (nested) `vmap` of it, e.g. the agents of an env
+and the envs of a batch, solves one flat batch, and once at most a quarter of that batch is still
+running the running grids are gathered into a batch of that size, which converges the same way
+(down to 16 grids), and scattered back. Each grid gets the same steps and checks as on its own, so
+fields and step counts are unchanged; 2-core CPU, those 1024 grids: 412 ms without, 341 ms with
+compaction. Under a multi-device mesh the gather spans the whole batch (not measured).
 
 Kernel (`KERNELS`, same fields bit for bit): "bits" packs the 32 jump permissions of every cell
 (is the straight run into it at least n moves long) into one uint32 before the loop, so a step
 reads the field at the 32 offsets and one word per cell; "runs" reads the four int8 run-length
 maps at the jump offsets and compares inside the loop. On 12,288 grids of the 20x20 eval layouts
-(4096 envs x 3 agents; `python -m pgf_mjx.breakdown --fields 12288`): H100 54 vs 72 ms per batch
-of fields; 2-core CPU, 64 grids: 45 vs 58 ms.
+(4096 envs x 3 agents; `python -m pgf_mjx.breakdown --fields 12288`, before compaction): H100 54 vs
+72 ms per batch of fields; 2-core CPU, 64 grids: 45 vs 58 ms. The bits are built from the
+permissions "run >= 2^k" by doubling, every shift a slice of a padded array (2-core CPU, 1024 grids:
+124 -> 43 ms for the setup, which had been a third of the field's time).
 
 Memory per grid in the loop: the int32 field and its padded copy, and 4 int8 run-length maps
 padded by 8 cells: about 4 H W + 8 (H + 16)(W + 16) bytes (~100 kB at 80x80).
@@ -49,6 +59,7 @@ padded by 8 cells: about 4 H W + 8 (H + 16)(W + 16) bytes (~100 kB at 80x80).
 
 from __future__ import annotations
 
+import functools
 import math
 
 import jax
@@ -125,27 +136,14 @@ KERNELS = ("bits", "runs")
 "runs" is the earlier one, kept for A/B timing (`PGFConfig(field_kernel="runs")`)."""
 
 
-def _solve(
-    blocked: Bool[Array, "h w"], goal_cell: Int[Array, "2"], res: float, active: Bool[Array, ""] | None = None,
-    kernel: str = "bits",
-) -> tuple[Float[Array, "h w"], Int[Array, ""]]:
-    """`distance_field` and the number of relaxation steps it ran (the last check found no change).
-
-    With `active` False the loop runs no step (the result is then only the goal cell at 0, to be
-    discarded by the caller): under `vmap` the while loop runs as long as its slowest element, so
-    grids that need no new field cost nothing when no grid of the batch needs one."""
+def _kernel(h: int, w: int, kernel: str):
+    """(straight unit, prepare, relax) of one (h, w) grid: `prepare(blocked, goal_cell)` -> (d0,
+    carried), the initial int32 field and the kernel's loop data; `relax(d, carried)` -> (d,
+    carried), one relaxation step."""
     if kernel not in KERNELS:
         raise ValueError(f"kernel must be one of {KERNELS}, got {kernel!r}")
-    h, w = blocked.shape
     straight, diagonal = _pell_units(h * w)
-    free = ~blocked
     p = _MAX_JUMP
-    runs = jp.stack([_run_length(_move_ok(free, di, dj), di, dj) for di, dj in _LINES])
-    runs = jp.pad(runs, ((0, 0), (p, p), (p, p)))  # 0 outside: no move leaves the grid
-    rows = jp.arange(h)[:, None]
-    cols = jp.arange(w)[None, :]
-    is_goal = (rows == goal_cell[0]) & (cols == goal_cell[1]) & free
-    d0 = jp.where(is_goal, 0, _BIG).astype(jp.int32)
 
     def at(x: Array, oi: int, oj: int) -> Array:
         """x[..., c + (oi, oj)] for every cell c of the grid, x padded by p."""
@@ -165,14 +163,39 @@ def _solve(
     def allowed(runs, line, pi, pj, n):
         return at(runs[line], pi, pj) >= n
 
-    if kernel == "bits":
+    def prepare(blocked: Bool[Array, "h w"], goal_cell: Int[Array, "2"]):
+        free = ~blocked
+        rows = jp.arange(h)[:, None]
+        cols = jp.arange(w)[None, :]
+        is_goal = (rows == goal_cell[0]) & (cols == goal_cell[1]) & free
+        d0 = jp.where(is_goal, 0, _BIG).astype(jp.int32)
+        if kernel == "runs":
+            runs = jp.stack([_run_length(_move_ok(free, di, dj), di, dj) for di, dj in _LINES])
+            return d0, jp.pad(runs, ((0, 0), (p, p), (p, p)))  # 0 outside: no move leaves the grid
         assert len(jumps) <= 32, "the bits kernel packs at most 32 jumps into a uint32"
+        # at_least[line][k]: whether the run of allowed moves along the line ending at c is at
+        # least 2^k long, by doubling (>= 2n at c iff >= n at c and at c - n u), padded by p with
+        # False (no move leaves the grid). Every shift is a slice of a padded array, as in the
+        # loop: built from shifted copies instead, this took 3x as long (2-core CPU).
+        fp = jp.pad(free, p)
+        at_least = []
+        for di, dj in _LINES:
+            ok = free & at(fp, -di, -dj)
+            if di and dj:  # no corner cutting
+                ok = ok & at(fp, -di, 0) & at(fp, 0, -dj)
+            runs = [jp.pad(ok, p)]
+            for k in range(1, _N_JUMPS):
+                s = 1 << (k - 1)
+                runs.append(jp.pad(at(runs[-1], 0, 0) & at(runs[-1], -s * di, -s * dj), p))
+            at_least.append(runs)
         perm = jp.zeros((h, w), jp.uint32)
         for b, (*_, line, pi, pj, n) in enumerate(jumps):
-            perm = perm | (allowed(runs, line, pi, pj, n).astype(jp.uint32) << b)
+            perm = perm | (at(at_least[line][n.bit_length() - 1], pi, pj).astype(jp.uint32) << b)
+        return d0, perm
 
-        def relax(_, carry):
-            d, perm = carry
+    if kernel == "bits":
+
+        def relax(d, perm):
             dp = jp.pad(d, p, constant_values=_BIG)
             new = d
             for b, (oi, oj, cost, *_) in enumerate(jumps):
@@ -182,11 +205,9 @@ def _solve(
             # arrays read on every step instead of one word.
             return new, jp.where(new[0, 0] < 0, jp.uint32(0), perm)
 
-        carried = perm
     else:
 
-        def relax(_, carry):
-            d, runs = carry
+        def relax(d, runs):
             dp = jp.pad(d, p, constant_values=_BIG)
             new = d
             for oi, oj, cost, line, pi, pj, n in jumps:
@@ -195,26 +216,102 @@ def _solve(
             # would be int32 arrays, 32x the memory of the field).
             return new, jp.minimum(runs, p)
 
-        carried = runs
+    return straight, prepare, relax
+
+
+_SHRINK = 4  # a compaction level keeps at most 1/_SHRINK of its grids ...
+_MIN_LEVEL = 16  # ... and none below this many
+
+
+def _converge(relax, d, carried, running, n_steps, limit: int):
+    """Relaxes the `running` grids of a flat batch (B, H, W) until a check (every `_CHECK_EVERY`
+    steps) finds no change or `limit` steps are reached; each grid keeps its own step count.
+
+    Compaction: once at most B // _SHRINK grids are still running, they are gathered into a batch
+    of that size, which converges the same way, and scattered back. Every grid gets the same steps
+    and checks as on its own (a grid that has stopped is left as it is), so the fields and counts
+    equal the per-grid loop's, but a step costs in proportion to the grids still running instead
+    of the whole batch: under `vmap` a plain loop runs every grid for as long as the slowest
+    needs."""
+    b = d.shape[0]
+    cap = b // _SHRINK if b // _SHRINK >= _MIN_LEVEL else 0
+    step = jax.vmap(relax)
 
     def check(carry):
-        d, extra, _, n_steps = carry
-        new, extra = jax.lax.fori_loop(0, _CHECK_EVERY, relax, (d, extra))
-        return new, extra, jp.any(new < d), n_steps + _CHECK_EVERY
+        d, extra, running, n_steps = carry
+        new, extra = jax.lax.fori_loop(0, _CHECK_EVERY, lambda _, x: step(*x), (d, extra))
+        new = jp.where(running[:, None, None], new, d)
+        n_steps = n_steps + _CHECK_EVERY * running
+        return new, extra, jp.any(new < d, axis=(1, 2)) & (n_steps < limit), n_steps
 
-    def not_done(carry):
-        _, _, changed, n_steps = carry
-        return changed & (n_steps < h * w)
+    def go_on(carry):
+        return jp.sum(carry[2]) > cap
 
-    init = (d0, carried, jp.array(True) if active is None else jp.asarray(active, bool), jp.array(0))
-    d, _, _, n_steps = jax.lax.while_loop(not_done, check, init)
+    d, carried, running, n_steps = jax.lax.while_loop(go_on, check, (d, carried, running, n_steps))
+    if cap:
+        # every running grid is among the first `cap` (the sort is stable; indices are distinct)
+        idx = jp.argsort(~running, stable=True)[:cap]
+        take = lambda x: x[idx]  # noqa: E731
+        sub_d, sub_n = _converge(relax, take(d), jax.tree.map(take, carried), take(running), take(n_steps), limit)
+        d, n_steps = d.at[idx].set(sub_d), n_steps.at[idx].set(sub_n)
+    return d, n_steps
+
+
+@functools.cache
+def _field_solver(kernel: str, compact: bool):
+    """The int32 field and step count of grids with any leading batch shape, as one function whose
+    `vmap` (nested or not) folds the new axis into the batch: the whole batch of fields of a
+    vmapped env step is one flat batch, so `_converge` can compact it."""
+
+    def flat(blocked, goal_cell, active):
+        *lead, h, w = blocked.shape
+        size = math.prod(lead)
+        straight, prepare, relax = _kernel(h, w, kernel)
+        d0, carried = jax.vmap(prepare)(blocked.reshape(size, h, w), goal_cell.reshape(size, 2))
+        running = active.reshape(size)
+        if compact:
+            d, n_steps = _converge(relax, d0, carried, running, jp.zeros(size, jp.int32), h * w)
+        else:  # one loop over the whole batch, as long as its slowest grid needs (A/B timing)
+            d, n_steps = jax.vmap(
+                lambda d, c, a: _converge(relax, d[None], jax.tree.map(lambda x: x[None], c), a[None],
+                                          jp.zeros(1, jp.int32), h * w)
+            )(d0, carried, running)
+            d, n_steps = d[:, 0], n_steps[:, 0]
+        return d.reshape(blocked.shape), n_steps.reshape(tuple(lead))
+
+    solve = jax.custom_batching.custom_vmap(flat)
+
+    @solve.def_vmap
+    def _rule(axis_size, in_batched, blocked, goal_cell, active):
+        args = [x if batched else jp.broadcast_to(x, (axis_size, *x.shape))
+                for x, batched in zip((blocked, goal_cell, active), in_batched)]
+        return solve(*args), (True, True)
+
+    return solve
+
+
+def _solve(
+    blocked: Bool[Array, "h w"], goal_cell: Int[Array, "2"], res: float, active: Bool[Array, ""] | None = None,
+    kernel: str = "bits", compact: bool = True,
+) -> tuple[Float[Array, "h w"], Int[Array, ""]]:
+    """`distance_field` and the number of relaxation steps it ran (the last check found no change).
+
+    With `active` False the loop runs no step (the result is then only the goal cell at 0, to be
+    discarded by the caller): grids that need no new field cost nothing. Under `vmap` the fields of
+    the whole batch converge together, compacted (`_converge`) unless `compact` is False."""
+    if kernel not in KERNELS:
+        raise ValueError(f"kernel must be one of {KERNELS}, got {kernel!r}")
+    h, w = blocked.shape
+    straight, _ = _pell_units(h * w)
+    active = jp.array(True) if active is None else jp.asarray(active, bool)
+    d, n_steps = _field_solver(kernel, compact)(blocked, jp.asarray(goal_cell, jp.int32), active)
     metres = d.astype(jp.float32) * (res / straight)
     return jp.where(d >= _BIG, UNREACHABLE, metres).astype(jp.float32), n_steps
 
 
 def distance_field(
     blocked: Bool[Array, "h w"], goal_cell: Int[Array, "2"], res: float, active: Bool[Array, ""] | None = None,
-    kernel: str = "bits",
+    kernel: str = "bits", compact: bool = True,
 ) -> Float[Array, "h w"]:
     """Exact shortest 8-connected path length (m) from every cell to `goal_cell`.
 
@@ -225,12 +322,14 @@ def distance_field(
       active: optional traced flag; False skips the relaxation (see `_solve`): the result is then
         meaningless and the caller keeps its cached field (`jp.where(active, new, cached)`).
       kernel: one of `KERNELS` (same result; a speed choice).
+      compact: under `vmap`, converge the batch's fields with compaction (same result; a speed
+        choice, see `_converge`).
     Returns:
       (H, W) float32 distances; `UNREACHABLE` for blocked cells and cells with no path. If the goal
       cell is blocked (or outside the grid) every cell is `UNREACHABLE`: the caller should pick a
       free goal cell (the frontier allocator's sub-goals are free cells).
     """
-    return _solve(blocked, goal_cell, res, active, kernel)[0]
+    return _solve(blocked, goal_cell, res, active, kernel, compact)[0]
 
 
 def path_length(field: Float[Array, "h w"], cell: Int[Array, "... 2"]) -> Float[Array, "..."]:

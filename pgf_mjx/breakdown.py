@@ -91,8 +91,8 @@ def run(arena: int, batch: int, warmup: int, repeats: int, n_layouts: int, overr
     return rows
 
 
-FIELD_VARIANTS = (  # (kernel, relaxation steps per convergence check, jump lengths 1..2^(n-1))
-    ("runs", 2, 4), ("bits", 2, 4), ("bits", 4, 4), ("bits", 2, 3),
+FIELD_VARIANTS = (  # (kernel, relaxation steps per convergence check, jump lengths 1..2^(n-1), compaction)
+    ("bits", 2, 4, True), ("bits", 2, 4, False), ("runs", 2, 4, False), ("bits", 4, 4, True), ("bits", 2, 3, True),
 )
 
 
@@ -117,21 +117,23 @@ def fields(grids: int, n_layouts: int = 50, repeats: int = 3, seed: int = 0) -> 
     saved = astar._CHECK_EVERY, astar._N_JUMPS, astar._MAX_JUMP
     rows, ref = [], None
     try:
-        for kernel, check, jumps in FIELD_VARIANTS:
+        for kernel, check, jumps, compact in FIELD_VARIANTS:
             # module constants read at trace time: each variant is its own compile
             astar._CHECK_EVERY, astar._N_JUMPS, astar._MAX_JUMP = check, jumps, 1 << (jumps - 1)
-            fn = jax.jit(jax.vmap(lambda b, g: astar._solve(b, g, res, None, kernel)))
+            astar._field_solver.cache_clear()
+            fn = jax.jit(jax.vmap(lambda b, g: astar._solve(b, g, res, None, kernel, compact)))
             d, n = fn(blocked, goals)
             ref = d if ref is None else ref
-            row = dict(kernel=kernel, check_every=check, jumps=jumps, grids=grids,
+            row = dict(kernel=kernel, check_every=check, jumps=jumps, compact=compact, grids=grids,
                        ms=1e3 * _time(fn, blocked, goals, repeats=repeats), steps_max=int(n.max()),
                        steps_mean=float(n.mean()), equal=bool(jp.all(d == ref)),
                        device=str(jax.devices()[0].device_kind))
             rows.append(row)
-            print(f"kernel {kernel} check {check} jumps {jumps}: {row['ms']:8.2f} ms  steps max {row['steps_max']} "
+            print(f"kernel {kernel} check {check} jumps {jumps} compact {compact!s:5}: {row['ms']:8.2f} ms  steps max {row['steps_max']} "
                   f"mean {row['steps_mean']:.1f}  equal {row['equal']}", flush=True)
     finally:
         astar._CHECK_EVERY, astar._N_JUMPS, astar._MAX_JUMP = saved
+        astar._field_solver.cache_clear()
     return rows
 
 

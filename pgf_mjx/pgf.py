@@ -69,6 +69,9 @@ class PGFConfig:
     inflate: int = 0  # occupied cells grown by this many cells (8-neighbourhood) for planning (1 walled robots in: 25% unreachable on 20x20)
     replan_every: int = 3  # k: steps between distance-field refreshes
     field_kernel: str = "bits"  # astar.KERNELS: the distance field's relaxation kernel (same fields; speed only)
+    # under vmap, the batch's distance fields converge with compaction (astar._converge: same fields;
+    # speed only); False runs every field for as long as the batch's slowest needs
+    field_compact: bool = True
     # True: every env replans on the same steps (global tick % k == 0, carried through auto-resets)
     # and the planning goal is latched between them, so under vmap the A* loop runs on one step
     # in k and costs nothing on the others; False: each agent replans k steps after its last plan
@@ -596,7 +599,9 @@ class PGFEnv:
             need = moved | (layer.plan_age + 1 >= cfg.replan_every) | ~layer.planned
         plan_goal = jp.where(need[:, None], goal, layer.plan_goal)
         blocked = self._blocked(layer, xy, plan_goal)
-        new = jax.vmap(lambda b, c, a: astar.distance_field(b, c, cfg.res, a, cfg.field_kernel))(blocked, goal_cell, need)
+        new = jax.vmap(
+            lambda b, c, a: astar.distance_field(b, c, cfg.res, a, cfg.field_kernel, cfg.field_compact)
+        )(blocked, goal_cell, need)
         field = jp.where(need[:, None, None], new, layer.field)
         planned = layer.planned | need
         # the path is read off the cached field each step, from where the agent is now

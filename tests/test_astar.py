@@ -155,6 +155,33 @@ def test_kernels_agree_bit_for_bit(cases):
         astar.distance_field(jp.asarray(blocked[0]), jp.asarray(goals[0]), RES, kernel="fast")
 
 
+def test_compaction_changes_nothing(cases):
+    """Under `vmap` the batch's fields converge with compaction (`astar._converge` gathers the grids
+    still running into ever smaller batches): fields and per-grid step counts equal the per-grid
+    loop's (`compact=False`), through nested vmaps, with an unbatched argument and inactive grids."""
+    blocked, _, goals, fields = cases
+    active = np.random.default_rng(5).random(N_GRIDS) < 0.8
+    plain = jax.jit(jax.vmap(lambda b, g, a: astar._solve(b, g, RES, a, "bits", False)))
+    ref, n_ref = (np.asarray(x) for x in plain(jp.asarray(blocked), jp.asarray(goals), jp.asarray(active)))
+    assert n_ref.max() >= n_ref[active].min() + 4  # grids stop at different steps: levels compact
+    nested = jax.jit(jax.vmap(jax.vmap(lambda b, g, a: astar._solve(b, g, RES, a))))
+    got, n_got = nested(*(jp.asarray(x).reshape(N_GRIDS // 4, 4, *x.shape[1:]) for x in (blocked, goals, active)))
+    np.testing.assert_array_equal(np.asarray(got).reshape(ref.shape), ref)
+    np.testing.assert_array_equal(np.asarray(n_got).reshape(-1), n_ref)
+    np.testing.assert_array_equal(ref[active], fields[active])
+    idle = ~active  # no step: only the goal cell is set (if it is free)
+    assert np.all(n_ref[idle] == 0)
+    goal_mask = np.zeros(ref.shape, bool)
+    goal_mask[np.arange(N_GRIDS), goals[:, 0], goals[:, 1]] = True
+    goal_mask &= ~blocked
+    np.testing.assert_array_equal(ref[idle], np.where(goal_mask[idle], 0.0, astar.UNREACHABLE))
+    one_goal = jax.jit(jax.vmap(lambda b: astar._solve(b, jp.asarray(goals[0]), RES)))(jp.asarray(blocked))
+    ref_goal = jax.jit(jax.vmap(lambda b: astar._solve(b, jp.asarray(goals[0]), RES, None, "bits", False)))(
+        jp.asarray(blocked))
+    np.testing.assert_array_equal(np.asarray(one_goal[0]), np.asarray(ref_goal[0]))
+    np.testing.assert_array_equal(np.asarray(one_goal[1]), np.asarray(ref_goal[1]))
+
+
 def test_vmap_equals_single_grid(cases):
     blocked, _, goals, fields = cases
     for k in (3, 4, 9):
