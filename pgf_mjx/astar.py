@@ -40,9 +40,11 @@ the slowest needs (on 1024 grids of the 20x20 eval layouts: 17.2 steps on averag
 field is therefore one `custom_vmap` function: any (nested) `vmap` of it, e.g. the agents of an env
 and the envs of a batch, solves one flat batch, and once at most a quarter of that batch is still
 running the running grids are gathered into a batch of that size, which converges the same way
-(down to 16 grids), and scattered back. Each grid gets the same steps and checks as on its own, so
+(no level below 16 grids), and scattered back. Each grid gets the same steps and checks as on its own, so
 fields and step counts are unchanged; 2-core CPU, those 1024 grids: 412 ms without, 341 ms with
-compaction. Under a multi-device mesh the gather spans the whole batch (not measured).
+compaction. On a multi-device mesh (a sharded batch) the gathered levels are replicated on every
+device: still exact, but each device then relaxes every remaining grid (`PGFConfig.field_compact`
+can turn it off there; not measured).
 
 Kernel (`KERNELS`, same fields bit for bit): "bits" packs the 32 jump permissions of every cell
 (is the straight run into it at least n moves long) into one uint32 before the loop, so a step
@@ -53,14 +55,17 @@ maps at the jump offsets and compares inside the loop. On 12,288 grids of the 20
 permissions "run >= 2^k" by doubling, every shift a slice of a padded array (2-core CPU, 1024 grids:
 124 -> 43 ms for the setup, which had been a third of the field's time).
 
-Memory per grid in the loop: the int32 field and its padded copy, and 4 int8 run-length maps
-padded by 8 cells: about 4 H W + 8 (H + 16)(W + 16) bytes (~100 kB at 80x80).
+Memory per grid in the loop ("bits"): the int32 field, its padded copy and one uint32 word per
+cell, about 8 H W + 4 (H + 16)(W + 16) bytes (~88 kB at 80x80; the setup before the loop holds 16
+padded bool maps, ~150 kB); the compacted levels add copies of at most a quarter, a sixteenth, ...
+of the batch ("runs": 4 int8 run-length maps padded by 8 cells instead of the word).
 """
 
 from __future__ import annotations
 
 import functools
 import math
+from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jp
@@ -136,12 +141,18 @@ KERNELS = ("bits", "runs")
 "runs" is the earlier one, kept for A/B timing (`PGFConfig(field_kernel="runs")`)."""
 
 
+def _start_field(blocked: Bool[Array, "h w"], goal_cell: Int[Array, "2"], h: int, w: int) -> Int[Array, "h w"]:
+    """The field before any relaxation step: 0 at the goal cell if it is free, _BIG elsewhere."""
+    rows = jp.arange(h)[:, None]
+    cols = jp.arange(w)[None, :]
+    is_goal = (rows == goal_cell[0]) & (cols == goal_cell[1]) & ~blocked
+    return jp.where(is_goal, 0, _BIG).astype(jp.int32)
+
+
 def _kernel(h: int, w: int, kernel: str):
-    """(straight unit, prepare, relax) of one (h, w) grid: `prepare(blocked, goal_cell)` -> (d0,
+    """(prepare, relax) of one (h, w) grid: `prepare(blocked, goal_cell)` -> (d0,
     carried), the initial int32 field and the kernel's loop data; `relax(d, carried)` -> (d,
     carried), one relaxation step."""
-    if kernel not in KERNELS:
-        raise ValueError(f"kernel must be one of {KERNELS}, got {kernel!r}")
     straight, diagonal = _pell_units(h * w)
     p = _MAX_JUMP
 
@@ -165,10 +176,7 @@ def _kernel(h: int, w: int, kernel: str):
 
     def prepare(blocked: Bool[Array, "h w"], goal_cell: Int[Array, "2"]):
         free = ~blocked
-        rows = jp.arange(h)[:, None]
-        cols = jp.arange(w)[None, :]
-        is_goal = (rows == goal_cell[0]) & (cols == goal_cell[1]) & free
-        d0 = jp.where(is_goal, 0, _BIG).astype(jp.int32)
+        d0 = _start_field(blocked, goal_cell, h, w)
         if kernel == "runs":
             runs = jp.stack([_run_length(_move_ok(free, di, dj), di, dj) for di, dj in _LINES])
             return d0, jp.pad(runs, ((0, 0), (p, p), (p, p)))  # 0 outside: no move leaves the grid
@@ -216,16 +224,26 @@ def _kernel(h: int, w: int, kernel: str):
             # would be int32 arrays, 32x the memory of the field).
             return new, jp.minimum(runs, p)
 
-    return straight, prepare, relax
+    return prepare, relax
 
 
 _SHRINK = 4  # a compaction level keeps at most 1/_SHRINK of its grids ...
 _MIN_LEVEL = 16  # ... and none below this many
 
 
-def _converge(relax, d, carried, running, n_steps, limit: int):
-    """Relaxes the `running` grids of a flat batch (B, H, W) until a check (every `_CHECK_EVERY`
-    steps) finds no change or `limit` steps are reached; each grid keeps its own step count.
+class _Loop(NamedTuple):
+    """Carry of `_converge`'s loop over a flat batch of B grids."""
+
+    d: Int[Array, "b h w"]  # the fields (int32 units)
+    carried: Any  # the kernel's per-grid loop data
+    running: Bool[Array, " b"]  # the last check found a change and the step limit is not reached
+    n_steps: Int[Array, " b"]  # relaxation steps each grid has run
+
+
+def _converge(relax, loop: _Loop, limit: int) -> tuple[Int[Array, "b h w"], Int[Array, " b"]]:
+    """Relaxes the running grids of a flat batch until a check (every `_CHECK_EVERY` steps) finds
+    no change or `limit` steps are reached; each grid keeps its own step count. Returns the fields
+    and the step counts.
 
     Compaction: once at most B // _SHRINK grids are still running, they are gathered into a batch
     of that size, which converges the same way, and scattered back. Every grid gets the same steps
@@ -233,51 +251,59 @@ def _converge(relax, d, carried, running, n_steps, limit: int):
     equal the per-grid loop's, but a step costs in proportion to the grids still running instead
     of the whole batch: under `vmap` a plain loop runs every grid for as long as the slowest
     needs."""
-    b = d.shape[0]
+    b = loop.d.shape[0]
     cap = b // _SHRINK if b // _SHRINK >= _MIN_LEVEL else 0
     step = jax.vmap(relax)
 
-    def check(carry):
-        d, extra, running, n_steps = carry
-        new, extra = jax.lax.fori_loop(0, _CHECK_EVERY, lambda _, x: step(*x), (d, extra))
-        new = jp.where(running[:, None, None], new, d)
-        n_steps = n_steps + _CHECK_EVERY * running
-        return new, extra, jp.any(new < d, axis=(1, 2)) & (n_steps < limit), n_steps
+    def check(c: _Loop) -> _Loop:
+        new, carried = jax.lax.fori_loop(0, _CHECK_EVERY, lambda _, x: step(*x), (c.d, c.carried))
+        new = jp.where(c.running[:, None, None], new, c.d)
+        n_steps = c.n_steps + _CHECK_EVERY * c.running
+        return _Loop(new, carried, jp.any(new < c.d, axis=(1, 2)) & (n_steps < limit), n_steps)
 
-    def go_on(carry):
-        return jp.sum(carry[2]) > cap
+    loop = jax.lax.while_loop(lambda c: jp.sum(c.running) > cap, check, loop)
+    if not cap:
+        return loop.d, loop.n_steps
 
-    d, carried, running, n_steps = jax.lax.while_loop(go_on, check, (d, carried, running, n_steps))
-    if cap:
-        # every running grid is among the first `cap` (the sort is stable; indices are distinct)
-        idx = jp.argsort(~running, stable=True)[:cap]
-        take = lambda x: x[idx]  # noqa: E731
-        sub_d, sub_n = _converge(relax, take(d), jax.tree.map(take, carried), take(running), take(n_steps), limit)
-        d, n_steps = d.at[idx].set(sub_d), n_steps.at[idx].set(sub_n)
-    return d, n_steps
+    def compact(c: _Loop):
+        # every running grid is among the first `cap` (argsort is a permutation: distinct indices)
+        idx = jp.argsort(~c.running)[:cap]
+        sub_d, sub_n = _converge(relax, jax.tree.map(lambda x: x[idx], c), limit)
+        return (c.d.at[idx].set(sub_d, unique_indices=True),
+                c.n_steps.at[idx].set(sub_n, unique_indices=True))
+
+    # nothing left running (e.g. every grid converged at this level): no gather
+    return jax.lax.cond(jp.any(loop.running), compact, lambda c: (c.d, c.n_steps), loop)
 
 
 @functools.cache
 def _field_solver(kernel: str, compact: bool):
     """The int32 field and step count of grids with any leading batch shape, as one function whose
     `vmap` (nested or not) folds the new axis into the batch: the whole batch of fields of a
-    vmapped env step is one flat batch, so `_converge` can compact it."""
+    vmapped env step is one flat batch, so `_converge` can compact it, and a batch with no active
+    grid (the steps between replanning ticks) skips the kernel's setup too."""
 
     def flat(blocked, goal_cell, active):
         *lead, h, w = blocked.shape
         size = math.prod(lead)
-        straight, prepare, relax = _kernel(h, w, kernel)
-        d0, carried = jax.vmap(prepare)(blocked.reshape(size, h, w), goal_cell.reshape(size, 2))
-        running = active.reshape(size)
-        if compact:
-            d, n_steps = _converge(relax, d0, carried, running, jp.zeros(size, jp.int32), h * w)
-        else:  # one loop over the whole batch, as long as its slowest grid needs (A/B timing)
-            d, n_steps = jax.vmap(
-                lambda d, c, a: _converge(relax, d[None], jax.tree.map(lambda x: x[None], c), a[None],
-                                          jp.zeros(1, jp.int32), h * w)
-            )(d0, carried, running)
-            d, n_steps = d[:, 0], n_steps[:, 0]
-        return d.reshape(blocked.shape), n_steps.reshape(tuple(lead))
+        prepare, relax = _kernel(h, w, kernel)
+        blocked, goal_cell, active = blocked.reshape(size, h, w), goal_cell.reshape(size, 2), active.reshape(size)
+
+        def solve():
+            d0, carried = jax.vmap(prepare)(blocked, goal_cell)
+            start = _Loop(d0, carried, active, jp.zeros(size, jp.int32))
+            if compact:
+                return _converge(relax, start, h * w)
+            # one loop per grid, vmapped: every grid runs as long as the batch's slowest (A/B timing)
+            one = jax.vmap(lambda c: _converge(relax, jax.tree.map(lambda x: x[None], c), h * w))
+            d, n_steps = one(start)
+            return d[:, 0], n_steps[:, 0]
+
+        def idle():  # no step runs: only the goal cells are set
+            return jax.vmap(_start_field, in_axes=(0, 0, None, None))(blocked, goal_cell, h, w), jp.zeros(size, jp.int32)
+
+        d, n_steps = jax.lax.cond(jp.any(active), solve, idle)
+        return d.reshape(*lead, h, w), n_steps.reshape(tuple(lead))
 
     solve = jax.custom_batching.custom_vmap(flat)
 
@@ -301,10 +327,13 @@ def _solve(
     the whole batch converge together, compacted (`_converge`) unless `compact` is False."""
     if kernel not in KERNELS:
         raise ValueError(f"kernel must be one of {KERNELS}, got {kernel!r}")
+    goal_cell = jp.asarray(goal_cell)
+    if not jp.issubdtype(goal_cell.dtype, jp.integer):
+        raise TypeError(f"goal_cell must be an integer (row, col) cell, e.g. from cell_of; got dtype {goal_cell.dtype}")
     h, w = blocked.shape
     straight, _ = _pell_units(h * w)
     active = jp.array(True) if active is None else jp.asarray(active, bool)
-    d, n_steps = _field_solver(kernel, compact)(blocked, jp.asarray(goal_cell, jp.int32), active)
+    d, n_steps = _field_solver(kernel, compact)(blocked, goal_cell.astype(jp.int32), active)
     metres = d.astype(jp.float32) * (res / straight)
     return jp.where(d >= _BIG, UNREACHABLE, metres).astype(jp.float32), n_steps
 

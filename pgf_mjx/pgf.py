@@ -72,6 +72,11 @@ class PGFConfig:
     # under vmap, the batch's distance fields converge with compaction (astar._converge: same fields;
     # speed only); False runs every field for as long as the batch's slowest needs
     field_compact: bool = True
+    # under vmap, the allocator runs only on the envs that request when they are at most a quarter
+    # of the batch (`_gated`: same results; speed only); False runs it on the whole batch whenever
+    # any env requests. Both compactions gather across the whole batch: on a multi-device mesh the
+    # gathered part is replicated on every device (exact; its speed there is not measured)
+    compact_allocation: bool = True
     # True: every env replans on the same steps (global tick % k == 0, carried through auto-resets)
     # and the planning goal is latched between them, so under vmap the A* loop runs on one step
     # in k and costs nothing on the others; False: each agent replans k steps after its last plan
@@ -259,16 +264,61 @@ def _grow(mask: Bool[Array, "... h w"], cells: int) -> Bool[Array, "... h w"]:
     return mask
 
 
-def _gated(pred: Bool[Array, ""], fn, fallback):
-    """`fn()` if `pred` else `fallback`, as a while loop of at most one iteration: under `vmap` a
-    `lax.cond` with a batched predicate runs both branches for every element, whereas the loop
-    runs its body only on steps where some element of the batch needs it."""
+_GATE_SHARE = 4  # a compacted gate runs `fn` on at most 1 / _GATE_SHARE of its batch
 
-    def body(carry):
-        return jp.bool_(False), fn()
 
-    _, out = jax.lax.while_loop(lambda c: c[0], body, (jp.asarray(pred, bool), fallback))
-    return out
+def _gated(pred: Bool[Array, ""], fn, fallback, operands: tuple, compact: bool = True):
+    """`fn(*operands)` if `pred` else `fallback` (pytrees of arrays; `fn` may close over constants,
+    not over traced values).
+
+    A `lax.cond` with a batched predicate runs both branches for every element. This is one
+    `custom_vmap` function instead: any (nested) `vmap` of it is one flat batch, in which `fn` runs
+    not at all when no element needs it; with `compact`, only on the elements that need it when
+    they are at most a quarter of the batch (gathered, then scattered back); otherwise on the
+    whole batch, each element keeping `fallback` where its `pred` is False. The result is the same
+    either way: `fn` sees each element's own operands."""
+
+    def flat(pred, fallback, operands):
+        lead = jp.shape(pred)
+        size = math.prod(lead)
+        fold = lambda x: x.reshape(size, *x.shape[len(lead):])  # noqa: E731
+        unfold = lambda x: x.reshape(*lead, *x.shape[1:])  # noqa: E731
+        p, fb, ops = fold(pred), jax.tree.map(fold, fallback), jax.tree.map(fold, operands)
+        run = jax.vmap(lambda o: fn(*o))
+
+        def keep(mask, new, old):
+            return jax.tree.map(lambda n, o: jp.where(mask.reshape(-1, *([1] * (n.ndim - 1))), n, o), new, old)
+
+        def whole():
+            return keep(p, run(ops), fb)
+
+        cap = size // _GATE_SHARE
+        count = jp.sum(p)
+        if compact and cap:
+
+            def part():
+                idx = jp.argsort(~p, stable=True)[:cap]  # every element that needs `fn` (distinct)
+                take = lambda x: x[idx]  # noqa: E731
+                sub = keep(p[idx], run(jax.tree.map(take, ops)), jax.tree.map(take, fb))
+                return jax.tree.map(lambda old, new: old.at[idx].set(new), fb, sub)
+
+            out = jax.lax.cond(count == 0, lambda: fb, lambda: jax.lax.cond(count <= cap, part, whole))
+        else:
+            out = jax.lax.cond(count == 0, lambda: fb, whole)
+        return jax.tree.map(unfold, out)
+
+    gate = jax.custom_batching.custom_vmap(flat)
+
+    @gate.def_vmap
+    def _rule(axis_size, in_batched, pred, fallback, operands):
+        def full(x, batched):
+            return x if batched else jp.broadcast_to(x, (axis_size, *jp.shape(x)))
+
+        pred_b, fallback_b, operands_b = in_batched
+        out = gate(full(pred, pred_b), jax.tree.map(full, fallback, fallback_b), jax.tree.map(full, operands, operands_b))
+        return out, jax.tree.map(lambda _: True, out)
+
+    return gate(jp.asarray(pred, bool), fallback, operands)
 
 
 class PGFEnv:
@@ -457,9 +507,8 @@ class PGFEnv:
             # the allocator then runs on one step in k (see `_gated`)
             requesting = requesting & (tick % cfg.replan_every == 0)
         goals, got = _gated(
-            jp.any(requesting),
-            lambda: self._allocate(bel, age, xy, heading, requesting, h.explore_goal, locked),
-            (h.explore_goal, jp.zeros_like(requesting)),
+            jp.any(requesting), self._allocate, (h.explore_goal, jp.zeros_like(requesting)),
+            (bel, age, xy, heading, requesting, h.explore_goal, locked), cfg.compact_allocation,
         )
         sweep_goal, sweep_left = self._sweep_target(bel, age, xy, h.explore_goal, layer.hfsm)
         h = hfsm.update_exploration(h, xy, goals, got, ~sweep_left, cfg.hfsm)

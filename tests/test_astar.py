@@ -175,11 +175,44 @@ def test_compaction_changes_nothing(cases):
     goal_mask[np.arange(N_GRIDS), goals[:, 0], goals[:, 1]] = True
     goal_mask &= ~blocked
     np.testing.assert_array_equal(ref[idle], np.where(goal_mask[idle], 0.0, astar.UNREACHABLE))
+    none, n_none = nested(*(jp.asarray(x).reshape(N_GRIDS // 4, 4, *x.shape[1:])
+                            for x in (blocked, goals, np.zeros(N_GRIDS, bool))))  # no grid active: no setup either
+    np.testing.assert_array_equal(np.asarray(none).reshape(ref.shape), np.where(goal_mask, 0.0, astar.UNREACHABLE))
+    assert not np.any(np.asarray(n_none))
     one_goal = jax.jit(jax.vmap(lambda b: astar._solve(b, jp.asarray(goals[0]), RES)))(jp.asarray(blocked))
     ref_goal = jax.jit(jax.vmap(lambda b: astar._solve(b, jp.asarray(goals[0]), RES, None, "bits", False)))(
         jp.asarray(blocked))
     np.testing.assert_array_equal(np.asarray(one_goal[0]), np.asarray(ref_goal[0]))
     np.testing.assert_array_equal(np.asarray(one_goal[1]), np.asarray(ref_goal[1]))
+
+
+def test_converge_runs_the_per_grid_loop_rule_up_to_the_step_limit(cases):
+    """`astar._converge` (compacting: 80 grids, levels of 20) against a Python loop per grid of the
+    same rule: `_CHECK_EVERY` relaxation steps, then stop if nothing changed or `limit` steps ran;
+    idle grids run none. Small limits stop most grids unconverged."""
+    blocked, _, goals, _ = cases
+    b = 80
+    prepare, relax = astar._kernel(N, N, "bits")
+    d0, perm = jax.jit(jax.vmap(prepare))(jp.asarray(blocked[:b]), jp.asarray(goals[:b]))
+    active = np.random.default_rng(7).random(b) < 0.9
+    relax_one = jax.jit(relax)
+    for limit in (4, 6, N * N):
+        start = astar._Loop(d0, perm, jp.asarray(active), jp.zeros(b, jp.int32))
+        d, n = jax.jit(functools.partial(astar._converge, relax, limit=limit))(start)
+        for g in range(b):
+            field, extra, running, steps = d0[g], perm[g], bool(active[g]), 0
+            while running:
+                new = field
+                for _ in range(astar._CHECK_EVERY):
+                    new, extra = relax_one(new, extra)
+                steps += astar._CHECK_EVERY
+                running = bool(jp.any(new < field)) and steps < limit
+                field = new
+            assert int(n[g]) == steps, (limit, g)
+            np.testing.assert_array_equal(np.asarray(d[g]), np.asarray(field))
+    assert int(n.max()) > 6  # the last limit let grids run to convergence
+    with pytest.raises(TypeError, match="goal_cell must be an integer"):
+        astar.distance_field(jp.asarray(blocked[0]), jp.array([3.5, 4.5]), RES)
 
 
 def test_vmap_equals_single_grid(cases):

@@ -379,3 +379,57 @@ def test_search_memory_re_searches_cells_not_seen_for_that_long(rollout):
     assert np.asarray(left).all()
     c = np.asarray(cell_of(goal, pe.cfg.res, pe.shape))
     assert (old[c[:, 0], c[:, 1]] >= 50).all() and free[c[:, 0], c[:, 1]].all()
+
+
+def test_gate_runs_fn_only_where_asked_and_compaction_changes_nothing():
+    """`pgf._gated`: per element `fn(*operands)` where `pred`, else `fallback`, with no, few (gathered)
+    or many (whole batch) elements asking, through nested vmaps and unbatched operands."""
+
+    def fn(x, y):
+        return jp.sin(x) * 3.0 + jp.sum(y), x > 0.5
+
+    def gate(compact):
+        return lambda p, fb, x, y: pgf._gated(p, fn, fb, (x, y), compact)
+
+    rng = np.random.default_rng(0)
+    x = jp.asarray(rng.random((32, 2)), jp.float32)
+    y = jp.asarray(rng.random(5), jp.float32)  # unbatched
+    fb = (jp.full((32, 2), -1.0), jp.zeros((32, 2), bool))
+    want_on = fn(x, y)
+    for n_asking in (0, 3, 8, 20, 32):  # the gate compacts up to 32 // 4 = 8 of them
+        p = jp.asarray(rng.permutation(32) < n_asking)
+        for compact in (True, False):
+            got = jax.jit(jax.vmap(gate(compact), in_axes=(0, 0, 0, None)))(p, fb, x, y)
+            nested = jax.jit(jax.vmap(jax.vmap(gate(compact), in_axes=(0, 0, 0, None)), in_axes=(0, 0, 0, None)))(
+                p.reshape(4, 8), jax.tree.map(lambda a: a.reshape(4, 8, 2), fb), x.reshape(4, 8, 2), y)
+            for k in range(2):
+                want = np.where(np.asarray(p)[:, None], np.asarray(want_on[k]), np.asarray(fb[k]))
+                np.testing.assert_array_equal(np.asarray(got[k]), want)
+                np.testing.assert_array_equal(np.asarray(nested[k]).reshape(32, 2), want)
+    alone = jax.jit(gate(True))(jp.array(True), (fb[0][0], fb[1][0]), x[0], y)
+    np.testing.assert_array_equal(np.asarray(alone[0]), np.asarray(want_on[0][0]))
+
+
+def test_compacted_allocation_equals_the_whole_batch_allocation(rollout):
+    """The allocator behind the gate on the rollout's states (123 envs): with the envs that request
+    (a few: gathered) and with every env (more than a quarter: the whole batch), compacted and
+    whole-batch results are equal, and equal the allocator run on every env."""
+    pe = rollout.pgf
+    n = pe.env.n_pursuers
+    flat = jax.tree.map(lambda a: a.reshape(a.shape[0] * a.shape[1], *a.shape[2:]), rollout.states)
+    h = flat.layer.hfsm
+    ops = (flat.layer.belief, flat.layer.search_age, flat.env.pose[:, :n, :2], flat.env.pose[:, :n, 2],
+           h.requesting, h.explore_goal, (h.mode == hfsm.EXPLORATION) & (h.phase != hfsm.ASSIGN))
+    fb = (h.explore_goal, jp.zeros_like(h.requesting))
+    asks = np.asarray(jp.any(h.requesting, axis=-1))
+    every = np.ones_like(asks)
+    assert 0 < asks.sum() <= len(asks) // 4
+    run = jax.jit(jax.vmap(lambda p, fb, *o: pgf._gated(p, pe._allocate, fb, o, True)))
+    whole = jax.jit(jax.vmap(lambda p, fb, *o: pgf._gated(p, pe._allocate, fb, o, False)))
+    ref = jax.jit(jax.vmap(pe._allocate))(*ops)
+    for pred in (asks, every):
+        got, got_whole = run(jp.asarray(pred), fb, *ops), whole(jp.asarray(pred), fb, *ops)
+        for k in range(2):
+            want = np.where(pred.reshape(-1, *[1] * (ref[k].ndim - 1)), np.asarray(ref[k]), np.asarray(fb[k]))
+            np.testing.assert_array_equal(np.asarray(got[k]), want)
+            np.testing.assert_array_equal(np.asarray(got_whole[k]), want)
