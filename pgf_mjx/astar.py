@@ -150,9 +150,11 @@ def _start_field(blocked: Bool[Array, "h w"], goal_cell: Int[Array, "2"], h: int
 
 
 def _kernel(h: int, w: int, kernel: str):
-    """(prepare, relax) of one (h, w) grid: `prepare(blocked, goal_cell)` -> (d0,
+    """(prepare, relax) of one (h, w) grid (`kernel` one of `KERNELS`): `prepare(blocked, goal_cell)` -> (d0,
     carried), the initial int32 field and the kernel's loop data; `relax(d, carried)` -> (d,
     carried), one relaxation step."""
+    if kernel not in KERNELS:
+        raise ValueError(f"kernel must be one of {KERNELS}, got {kernel!r}")
     straight, diagonal = _pell_units(h * w)
     p = _MAX_JUMP
 
@@ -300,7 +302,8 @@ def _field_solver(kernel: str, compact: bool):
             return d[:, 0], n_steps[:, 0]
 
         def idle():  # no step runs: only the goal cells are set
-            return jax.vmap(_start_field, in_axes=(0, 0, None, None))(blocked, goal_cell, h, w), jp.zeros(size, jp.int32)
+            d0 = jax.vmap(_start_field, in_axes=(0, 0, None, None))(blocked, goal_cell, h, w)
+            return d0, jp.zeros(size, jp.int32)
 
         d, n_steps = jax.lax.cond(jp.any(active), solve, idle)
         return d.reshape(*lead, h, w), n_steps.reshape(tuple(lead))

@@ -86,7 +86,7 @@ def run(arena: int, batch: int, warmup: int, repeats: int, n_layouts: int, overr
     for name, fn in stages(pe).items():
         rows.append(dict(stage=name, ms=1e3 * _time(fn, state, actions, repeats=repeats)))
     for r in rows:
-        r.update(arena=arena, batch=batch, device=str(jax.devices()[0].device_kind))
+        r.update(arena=arena, batch=batch, device=str(jax.devices()[0].device_kind), pgf=dict(overrides or {}))
         print(f"{r['stage']:<24} {r['ms']:9.3f} ms per batched call", flush=True)
     return rows
 

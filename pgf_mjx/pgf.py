@@ -42,7 +42,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Any
+from typing import Any, Callable
 
 import jax
 import jax.numpy as jp
@@ -267,9 +267,10 @@ def _grow(mask: Bool[Array, "... h w"], cells: int) -> Bool[Array, "... h w"]:
 _GATE_SHARE = 4  # a compacted gate runs `fn` on at most 1 / _GATE_SHARE of its batch
 
 
-def _gated(pred: Bool[Array, ""], fn, fallback, operands: tuple, compact: bool = True):
-    """`fn(*operands)` if `pred` else `fallback` (pytrees of arrays; `fn` may close over constants,
-    not over traced values).
+def _gated(pred: Bool[Array, ""], fn: Callable[..., Any], fallback: Any, operands: tuple, compact: bool = True) -> Any:
+    """`fn(*operands)` if `pred` else `fallback` (pytrees of arrays; `fn`'s output has the
+    structure, shapes and dtypes of `fallback`; `fn` may close over constants and jit-traced values,
+    not over values batched by an enclosing `vmap`).
 
     A `lax.cond` with a batched predicate runs both branches for every element. This is one
     `custom_vmap` function instead: any (nested) `vmap` of it is one flat batch, in which `fn` runs
@@ -278,46 +279,50 @@ def _gated(pred: Bool[Array, ""], fn, fallback, operands: tuple, compact: bool =
     whole batch, each element keeping `fallback` where its `pred` is False. The result is the same
     either way: `fn` sees each element's own operands."""
 
-    def flat(pred, fallback, operands):
+    def flat(pred: Bool[Array, "..."], fallback: Any, operands: tuple) -> Any:
         lead = jp.shape(pred)
         size = math.prod(lead)
-        fold = lambda x: x.reshape(size, *x.shape[len(lead):])  # noqa: E731
-        unfold = lambda x: x.reshape(*lead, *x.shape[1:])  # noqa: E731
+
+        def fold(x: Array) -> Array:
+            return x.reshape(size, *x.shape[len(lead):])
+
         p, fb, ops = fold(pred), jax.tree.map(fold, fallback), jax.tree.map(fold, operands)
         run = jax.vmap(lambda o: fn(*o))
 
-        def keep(mask, new, old):
+        def keep(mask: Bool[Array, " k"], new: Any, old: Any) -> Any:
             return jax.tree.map(lambda n, o: jp.where(mask.reshape(-1, *([1] * (n.ndim - 1))), n, o), new, old)
 
-        def whole():
+        def whole() -> Any:
             return keep(p, run(ops), fb)
+
+        def part() -> Any:
+            idx = jp.argsort(~p)[:cap]  # every element that needs `fn` (a permutation: distinct)
+            sub = keep(p[idx], run(jax.tree.map(lambda x: x[idx], ops)), jax.tree.map(lambda x: x[idx], fb))
+            return jax.tree.map(lambda old, new: old.at[idx].set(new, unique_indices=True), fb, sub)
 
         cap = size // _GATE_SHARE
         count = jp.sum(p)
-        if compact and cap:
-
-            def part():
-                idx = jp.argsort(~p, stable=True)[:cap]  # every element that needs `fn` (distinct)
-                take = lambda x: x[idx]  # noqa: E731
-                sub = keep(p[idx], run(jax.tree.map(take, ops)), jax.tree.map(take, fb))
-                return jax.tree.map(lambda old, new: old.at[idx].set(new), fb, sub)
-
-            out = jax.lax.cond(count == 0, lambda: fb, lambda: jax.lax.cond(count <= cap, part, whole))
-        else:
-            out = jax.lax.cond(count == 0, lambda: fb, whole)
-        return jax.tree.map(unfold, out)
+        some = (lambda: jax.lax.cond(count <= cap, part, whole)) if compact and cap else whole
+        out = jax.lax.cond(count == 0, lambda: fb, some)
+        return jax.tree.map(lambda x: x.reshape(*lead, *x.shape[1:]), out)
 
     gate = jax.custom_batching.custom_vmap(flat)
 
     @gate.def_vmap
-    def _rule(axis_size, in_batched, pred, fallback, operands):
-        def full(x, batched):
+    def _rule(axis_size: int, in_batched, pred, fallback, operands):
+        def full(x: Array, batched: bool) -> Array:
             return x if batched else jp.broadcast_to(x, (axis_size, *jp.shape(x)))
 
         pred_b, fallback_b, operands_b = in_batched
         out = gate(full(pred, pred_b), jax.tree.map(full, fallback, fallback_b), jax.tree.map(full, operands, operands_b))
         return out, jax.tree.map(lambda _: True, out)
 
+    got = jax.eval_shape(fn, *operands)
+    want = jax.tree.map(lambda x: jax.ShapeDtypeStruct(jp.shape(x), jp.result_type(x)), fallback)
+    if jax.tree.structure(got) != jax.tree.structure(want) or any(
+        (g.shape, g.dtype) != (w.shape, w.dtype) for g, w in zip(jax.tree.leaves(got), jax.tree.leaves(want))
+    ):
+        raise ValueError(f"_gated: fn's output {got} does not match the fallback {want}")
     return gate(jp.asarray(pred, bool), fallback, operands)
 
 

@@ -383,7 +383,8 @@ def test_search_memory_re_searches_cells_not_seen_for_that_long(rollout):
 
 def test_gate_runs_fn_only_where_asked_and_compaction_changes_nothing():
     """`pgf._gated`: per element `fn(*operands)` where `pred`, else `fallback`, with no, few (gathered)
-    or many (whole batch) elements asking, through nested vmaps and unbatched operands."""
+    or many (whole batch) elements asking, through nested vmaps and unbatched arguments; the
+    gathered path runs `fn` on a quarter of the batch only."""
 
     def fn(x, y):
         return jp.sin(x) * 3.0 + jp.sum(y), x > 0.5
@@ -395,8 +396,8 @@ def test_gate_runs_fn_only_where_asked_and_compaction_changes_nothing():
     x = jp.asarray(rng.random((32, 2)), jp.float32)
     y = jp.asarray(rng.random(5), jp.float32)  # unbatched
     fb = (jp.full((32, 2), -1.0), jp.zeros((32, 2), bool))
-    want_on = fn(x, y)
-    for n_asking in (0, 3, 8, 20, 32):  # the gate compacts up to 32 // 4 = 8 of them
+    want_on = jax.jit(jax.vmap(fn, in_axes=(0, None)))(x, y)
+    for n_asking in (0, 3, 8, 9, 20, 32):  # the gate gathers up to 32 // 4 = 8 of them
         p = jp.asarray(rng.permutation(32) < n_asking)
         for compact in (True, False):
             got = jax.jit(jax.vmap(gate(compact), in_axes=(0, 0, 0, None)))(p, fb, x, y)
@@ -406,8 +407,16 @@ def test_gate_runs_fn_only_where_asked_and_compaction_changes_nothing():
                 want = np.where(np.asarray(p)[:, None], np.asarray(want_on[k]), np.asarray(fb[k]))
                 np.testing.assert_array_equal(np.asarray(got[k]), want)
                 np.testing.assert_array_equal(np.asarray(nested[k]).reshape(32, 2), want)
+    # the gathered branch computes `fn` on (8, 2) arrays, the whole-batch one on (32, 2)
+    traced = {c: str(jax.make_jaxpr(jax.vmap(gate(c), in_axes=(0, 0, 0, None)))(p, fb, x, y)) for c in (True, False)}
+    assert "sin" in traced[True] and "f32[8,2] = sin" in traced[True] and "f32[8,2] = sin" not in traced[False]
+    # unbatched predicate and fallback over batched operands; no vmap at all
+    shared = jax.jit(jax.vmap(gate(True), in_axes=(None, None, 0, None)))(jp.array(False), (fb[0][0], fb[1][0]), x, y)
+    np.testing.assert_array_equal(np.asarray(shared[0]), np.broadcast_to(np.asarray(fb[0][0]), (32, 2)))
     alone = jax.jit(gate(True))(jp.array(True), (fb[0][0], fb[1][0]), x[0], y)
     np.testing.assert_array_equal(np.asarray(alone[0]), np.asarray(want_on[0][0]))
+    with pytest.raises(ValueError, match="does not match the fallback"):
+        pgf._gated(jp.array(True), fn, (fb[0][0].astype(jp.int32), fb[1][0]), (x[0], y))
 
 
 def test_compacted_allocation_equals_the_whole_batch_allocation(rollout):
