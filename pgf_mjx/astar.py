@@ -71,6 +71,7 @@ import jax
 import jax.numpy as jp
 from jaxtyping import Array, Bool, Float, Int
 
+from pgf_mjx.batching import fold_vmaps
 from pgf_mjx.grid import cell_centre, cell_of  # noqa: F401  (part of this module's API)
 
 UNREACHABLE = 1e6
@@ -281,7 +282,7 @@ def _converge(relax, loop: _Loop, limit: int) -> tuple[Int[Array, "b h w"], Int[
 @functools.cache
 def _field_solver(kernel: str, compact: bool):
     """The int32 field and step count of grids with any leading batch shape, as one function whose
-    `vmap` (nested or not) folds the new axis into the batch: the whole batch of fields of a
+    `vmap` (nested or not) folds the new axis into the batch (`fold_vmaps`): the whole batch of fields of a
     vmapped env step is one flat batch, so `_converge` can compact it, and a batch with no active
     grid (the steps between replanning ticks) skips the kernel's setup too."""
 
@@ -308,15 +309,7 @@ def _field_solver(kernel: str, compact: bool):
         d, n_steps = jax.lax.cond(jp.any(active), solve, idle)
         return d.reshape(*lead, h, w), n_steps.reshape(tuple(lead))
 
-    solve = jax.custom_batching.custom_vmap(flat)
-
-    @solve.def_vmap
-    def _rule(axis_size, in_batched, blocked, goal_cell, active):
-        args = [x if batched else jp.broadcast_to(x, (axis_size, *x.shape))
-                for x, batched in zip((blocked, goal_cell, active), in_batched)]
-        return solve(*args), (True, True)
-
-    return solve
+    return fold_vmaps(flat)
 
 
 def _solve(
@@ -328,8 +321,6 @@ def _solve(
     With `active` False the loop runs no step (the result is then only the goal cell at 0, to be
     discarded by the caller): grids that need no new field cost nothing. Under `vmap` the fields of
     the whole batch converge together, compacted (`_converge`) unless `compact` is False."""
-    if kernel not in KERNELS:
-        raise ValueError(f"kernel must be one of {KERNELS}, got {kernel!r}")
     goal_cell = jp.asarray(goal_cell)
     if not jp.issubdtype(goal_cell.dtype, jp.integer):
         raise TypeError(f"goal_cell must be an integer (row, col) cell, e.g. from cell_of; got dtype {goal_cell.dtype}")

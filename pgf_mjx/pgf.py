@@ -51,6 +51,7 @@ from flax import struct
 from jaxtyping import Array, Bool, Float, Int
 
 from pgf_mjx import astar, belief, curriculum, frontier, hfsm, layout, observation, reward
+from pgf_mjx.batching import fold_vmaps
 from pgf_mjx.config import _checked
 from pgf_mjx.env import PursuitEnv, State
 from pgf_mjx.grid import cell_of, sq_distance_to_centres
@@ -273,7 +274,7 @@ def _gated(pred: Bool[Array, ""], fn: Callable[..., Any], fallback: Any, operand
     not over values batched by an enclosing `vmap`).
 
     A `lax.cond` with a batched predicate runs both branches for every element. This is one
-    `custom_vmap` function instead: any (nested) `vmap` of it is one flat batch, in which `fn` runs
+    `fold_vmaps` function instead: any (nested) `vmap` of it is one flat batch, in which `fn` runs
     not at all when no element needs it; with `compact`, only on the elements that need it when
     they are at most a quarter of the batch (gathered, then scattered back); otherwise on the
     whole batch, each element keeping `fallback` where its `pred` is False. The result is the same
@@ -290,6 +291,12 @@ def _gated(pred: Bool[Array, ""], fn: Callable[..., Any], fallback: Any, operand
         run = jax.vmap(lambda o: fn(*o))
 
         def keep(mask: Bool[Array, " k"], new: Any, old: Any) -> Any:
+            """`new` (fn's output) where `mask`, else `old` (the fallback), leaf by leaf."""
+            if jax.tree.structure(new) != jax.tree.structure(old) or any(
+                (n.shape, n.dtype) != (o.shape, o.dtype) for n, o in zip(jax.tree.leaves(new), jax.tree.leaves(old))
+            ):
+                raise ValueError(f"_gated: fn's output {jax.tree.map(jax.typeof, new)} does not match "
+                                 f"the fallback {jax.tree.map(jax.typeof, old)}")
             return jax.tree.map(lambda n, o: jp.where(mask.reshape(-1, *([1] * (n.ndim - 1))), n, o), new, old)
 
         def whole() -> Any:
@@ -306,24 +313,7 @@ def _gated(pred: Bool[Array, ""], fn: Callable[..., Any], fallback: Any, operand
         out = jax.lax.cond(count == 0, lambda: fb, some)
         return jax.tree.map(lambda x: x.reshape(*lead, *x.shape[1:]), out)
 
-    gate = jax.custom_batching.custom_vmap(flat)
-
-    @gate.def_vmap
-    def _rule(axis_size: int, in_batched, pred, fallback, operands):
-        def full(x: Array, batched: bool) -> Array:
-            return x if batched else jp.broadcast_to(x, (axis_size, *jp.shape(x)))
-
-        pred_b, fallback_b, operands_b = in_batched
-        out = gate(full(pred, pred_b), jax.tree.map(full, fallback, fallback_b), jax.tree.map(full, operands, operands_b))
-        return out, jax.tree.map(lambda _: True, out)
-
-    got = jax.eval_shape(fn, *operands)
-    want = jax.tree.map(lambda x: jax.ShapeDtypeStruct(jp.shape(x), jp.result_type(x)), fallback)
-    if jax.tree.structure(got) != jax.tree.structure(want) or any(
-        (g.shape, g.dtype) != (w.shape, w.dtype) for g, w in zip(jax.tree.leaves(got), jax.tree.leaves(want))
-    ):
-        raise ValueError(f"_gated: fn's output {got} does not match the fallback {want}")
-    return gate(jp.asarray(pred, bool), fallback, operands)
+    return fold_vmaps(flat)(jp.asarray(pred, bool), fallback, operands)
 
 
 class PGFEnv:
