@@ -171,8 +171,8 @@ class Evaluator:
 
         self.size, self.episodes, self.layouts, self.steps, self.seed = size, episodes, layouts, steps, seed
         self.layout_set = layout_set
-        probe = rule_eval.make_envs(size, layouts, {}, {"layout_set": layout_set})
-        self.lay, self.pose = rule_eval.starts(probe, episodes, seed)
+        self._envs: dict = {}  # sorted switches -> PGFEnv (host-built: layout bank, spawn tables)
+        self.lay, self.pose = rule_eval.starts(self._env({}), episodes, seed)
         self.keys = jax.random.split(jax.random.PRNGKey(seed + 1), episodes)
 
     @property
@@ -181,9 +181,13 @@ class Evaluator:
         return starts_digest(self.lay, self.pose, self.keys)
 
     def _env(self, switches: dict):
+        """The env of the layer's `switches`, built once per evaluator."""
         from pgf_mjx import rule_eval
 
-        return rule_eval.make_envs(self.size, self.layouts, switches, {"layout_set": self.layout_set})
+        key = tuple(sorted(switches.items()))
+        if key not in self._envs:
+            self._envs[key] = rule_eval.make_envs(self.size, self.layouts, switches, {"layout_set": self.layout_set})
+        return self._envs[key]
 
     def _rollout(self, pe, nets, record=None):
         """The jitted rollout of the PID controller (`nets` None) or of a policy of `nets` on `pe`."""
@@ -379,6 +383,75 @@ def merge(sources: list[str], out: Path) -> list[dict]:
     return rows
 
 
+def mcnemar_p(only_a: int, only_b: int) -> float:
+    """Two-sided exact McNemar p-value of paired binary outcomes: the binomial test of `only_a`
+    against `only_b` (episodes captured by one method only) with p = 1/2; 1.0 when no pair differs."""
+    import math
+
+    n = only_a + only_b
+    if only_a < 0 or only_b < 0:
+        raise ValueError(f"discordant counts must be >= 0, got {only_a} and {only_b}")
+    if n == 0:
+        return 1.0
+    tail = sum(math.comb(n, k) for k in range(min(only_a, only_b) + 1)) / 2**n
+    return min(1.0, 2 * tail)
+
+
+def paired(rows: list[dict], records: list[dict], reference: str) -> list[dict]:
+    """Every method against `reference` on the same episodes, per size: the episodes captured by
+    both, by the reference only and by the other only, and the exact McNemar p-value. Pairs need
+    both methods' per-episode records and equal starts hashes (rows without a hash, such as PID
+    rows merged from rule_eval, or without records are skipped); a size where `reference` has no
+    row is skipped."""
+    by = {}
+    for r in records:
+        captured = r["captured"] if isinstance(r["captured"], bool) else r["captured"] == "True"
+        by.setdefault((r["method"], int(r["size"])), {})[int(r["episode"])] = captured
+    starts = {(r["method"], int(r["size"])): r.get("starts") for r in rows}
+    out = []
+    for (method, size), st in starts.items():
+        ref = (reference, size)
+        if method == reference or ref not in starts or st is None or st != starts[ref] or (method, size) not in by or ref not in by:
+            continue
+        a, b = by[ref], by[(method, size)]
+        if sorted(a) != sorted(b):
+            raise ValueError(f"{method} and {reference} on {size}x{size}: different episode sets")
+        both = sum(a[i] and b[i] for i in a)
+        only_ref = sum(a[i] and not b[i] for i in a)
+        only_other = sum(b[i] and not a[i] for i in a)
+        out.append({"size": size, "reference": reference, "method": method, "episodes": len(a), "both": both,
+                    "only_reference": only_ref, "only_method": only_other, "neither": len(a) - both - only_ref - only_other,
+                    "mcnemar_p": mcnemar_p(only_ref, only_other)})
+    out.sort(key=lambda r: (r["size"], r["method"]))
+    return out
+
+
+def paired_markdown(pairs: list[dict]) -> str:
+    lines = ["Paired on the same episodes (same starts hash): captured by both, by the reference only, by the "
+             "method only, and the two-sided exact McNemar p-value.", "",
+             "| size | reference | method | both | reference only | method only | neither | McNemar p |",
+             "|---|---|---|---|---|---|---|---|"]
+    for r in pairs:
+        lines.append(f"| {r['size']}x{r['size']} | {r['reference']} | {r['method']} | {r['both']} | {r['only_reference']} "
+                     f"| {r['only_method']} | {r['neither']} | {r['mcnemar_p']:.3g} |")
+    return "\n".join(lines) + "\n"
+
+
+def write_paired(folder: Path, reference: str) -> list[dict]:
+    """paired.{json,md} in an evaluation folder (table1.json + episodes.csv) against `reference`."""
+    table, episodes = folder / "table1.json", folder / "episodes.csv"
+    for f in (table, episodes):
+        if not f.exists():
+            raise FileNotFoundError(f"{f} not found: --paired takes a folder written by evaluate or --merge")
+    rows = json.loads(table.read_text())["rows"]
+    if reference not in {r["method"] for r in rows}:
+        raise ValueError(f"{table} has no method {reference!r}; its methods: {', '.join(sorted({r['method'] for r in rows}))}")
+    pairs = paired(rows, list(csv.DictReader(open(episodes))), reference)
+    (folder / "paired.json").write_text(json.dumps(pairs, indent=1))
+    (folder / "paired.md").write_text(paired_markdown(pairs))
+    return pairs
+
+
 def main(argv=None) -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--methods", nargs="+", default=["all"], help=f"all or any of: {', '.join(METHODS)}")
@@ -397,7 +470,17 @@ def main(argv=None) -> None:
     p.add_argument("--out", default=None, help="default results/eval (results/eval_dev with --layout-set dev)")
     p.add_argument("--merge", nargs="+", default=None, metavar="SOURCE",
                    help="only merge earlier runs (folders, or rule_eval's pid_table.json) into one table under --out")
+    p.add_argument("--paired", default=None, metavar="FOLDER",
+                   help="only write FOLDER/paired.{md,json}: every method against --reference on the same episodes")
+    p.add_argument("--reference", default="pgf_mappo", help="the reference method of --paired")
     args = p.parse_args(argv)
+    if args.paired:
+        try:
+            write_paired(Path(args.paired), args.reference)
+        except (FileNotFoundError, ValueError) as e:
+            p.error(str(e))
+        print((Path(args.paired) / "paired.md").read_text())
+        return
     policies = parse_policies(p, args.policy)
     if args.out is None and args.layout_set == "eval" and not args.merge:
         replaced = sorted(k for k in policies if k in METHODS)

@@ -141,3 +141,50 @@ def test_merge_orders_rows_keeps_sources_and_refuses_duplicates(tmp_path):
     assert md.index("PID (Rule)") < md.index("vanilla_mappo") < md.index("euclidean")
     with pytest.raises(ValueError, match="more than one source"):
         evaluate.merge([str(a), str(a)], tmp_path / "out2")
+
+
+@pytest.mark.parametrize("only_a,only_b", [(0, 0), (0, 1), (5, 0), (3, 7), (12, 12), (49, 46), (77, 26), (1, 40)])
+def test_mcnemar_p_equals_scipy_binomial_test(only_a, only_b):
+    from scipy import stats
+
+    n = only_a + only_b
+    want = 1.0 if n == 0 else stats.binomtest(only_a, n, 0.5).pvalue
+    assert evaluate.mcnemar_p(only_a, only_b) == pytest.approx(want, rel=1e-9)
+    assert evaluate.mcnemar_p(only_b, only_a) == pytest.approx(want, rel=1e-9)
+    with pytest.raises(ValueError, match=">= 0"):
+        evaluate.mcnemar_p(-1, 3)
+
+
+def test_paired_counts_hand_made_episodes_and_skips_unmatched_starts(tmp_path, capsys):
+    import csv
+    import json
+
+    outcomes = {  # method -> captured per episode of one size
+        "pgf_mappo": [True, True, False, True, False, False],
+        "euclidean": [True, False, True, False, False, False],
+        "vanilla_mappo": [False] * 6,  # other starts: never paired
+        "pid": [True] * 6,  # no starts hash (a rule_eval row): never paired
+    }
+    starts = {"pgf_mappo": "s", "euclidean": "s", "vanilla_mappo": "other", "pid": None}
+    rows = [{"method": m, "size": 20, "starts": starts[m]} for m in outcomes] + [{"method": "euclidean", "size": 15, "starts": "t"}]
+    records = [{"method": m, "size": "20", "episode": str(i), "captured": str(c)} for m, cs in outcomes.items() for i, c in enumerate(cs)]
+    records += [{"method": "euclidean", "size": "15", "episode": "0", "captured": "True"}]  # no reference row on 15x15
+    (tmp_path / "table1.json").write_text(json.dumps({"rows": rows}))
+    with open(tmp_path / "episodes.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, ["method", "size", "episode", "captured"])
+        w.writeheader()
+        w.writerows(records)
+    evaluate.main(["--paired", str(tmp_path)])
+    assert "| 20x20 | pgf_mappo | euclidean | 1 | 2 | 1 | 2 |" in capsys.readouterr().out
+    pairs = json.loads((tmp_path / "paired.json").read_text())
+    assert pairs == [{"size": 20, "reference": "pgf_mappo", "method": "euclidean", "episodes": 6, "both": 1,
+                      "only_reference": 2, "only_method": 1, "neither": 2, "mcnemar_p": 1.0}]
+    # the reference must be a method of the table; episode sets must agree
+    with pytest.raises(SystemExit):
+        evaluate.main(["--paired", str(tmp_path), "--reference", "nope"])
+    assert "no method 'nope'" in capsys.readouterr().err
+    with pytest.raises(ValueError, match="different episode sets"):
+        evaluate.paired(rows, [r for r in records if (r["method"], r["episode"]) != ("euclidean", "5")], "pgf_mappo")
+    with pytest.raises(SystemExit):
+        evaluate.main(["--paired", str(tmp_path / "missing")])
+    assert "table1.json not found" in capsys.readouterr().err
