@@ -4,10 +4,14 @@
 # steps each (96 updates of the table1 preset), one after another: the runs behind checkpoints/ft20.
 #
 #   train/ft20.sh RUN_ROOT [METHOD ...]     # default: pgf_mappo euclidean vanilla_mappo mappo_rnd
+#   FT_FROM=checkpoints/ft20 FT_SEED=1 train/ft20.sh RUN_ROOT [METHOD ...]   # a second chunk of 12M
 #
-# Starts from checkpoints/METHOD; each run folder is RUN_ROOT/METHOD. Copy a policy to
+# Starts from FT_FROM/METHOD (default checkpoints/METHOD) with seed FT_SEED (default 0, the seed of
+# the first chunk; a second chunk takes another so that it plays other episodes); each run folder
+# is RUN_ROOT/METHOD. Copy a policy to
 # checkpoints/ft20/METHOD and evaluate with `python -m pgf_mjx.evaluate --checkpoints checkpoints/ft20
 # --methods pid METHOD ... --out DIR` (see the README, "Fine-tuned on 20x20 dev layouts").
 set -euo pipefail
 exec "$(dirname "$0")/table1.sh" "${@:?usage: train/ft20.sh RUN_ROOT [METHOD ...]}" -- train_arena=20 \
-  train_layout_seed=1000 "init_policy=checkpoints/{method}" first_stage=4 stage_steps=0,0,0,0,12e6
+  train_layout_seed=1000 "init_policy=${FT_FROM:-checkpoints}/{method}" "seed=${FT_SEED:-0}" first_stage=4 \
+  stage_steps=0,0,0,0,12e6
