@@ -42,9 +42,9 @@ and the envs of a batch, solves one flat batch, and once at most a quarter of th
 running the running grids are gathered into a batch of that size, which converges the same way
 (no level below 16 grids), and scattered back. Each grid gets the same steps and checks as on its own, so
 fields and step counts are unchanged; 2-core CPU, those 1024 grids: 412 ms without, 341 ms with
-compaction. On a multi-device mesh (a sharded batch) the gathered levels are replicated on every
-device: still exact, but each device then relaxes every remaining grid (`PGFConfig.field_compact`
-can turn it off there; not measured).
+compaction. Under a plain `jit` of a sharded batch the gathered levels would be replicated on
+every device (still exact); the trainer steps the envs under `jax.shard_map`
+(`mappo.sharded_env_step`), so each device compacts its own grids.
 
 Kernel (`KERNELS`, same fields bit for bit): "bits" packs the 32 jump permissions of every cell
 (is the straight run into it at least n moves long) into one uint32 before the loop, so a step

@@ -345,14 +345,17 @@ def _normalize(normalizer, obs, cfg: TrainConfig):
     return running_statistics.normalize(obs, normalizer, max_abs_value=cfg.obs_clip)
 
 
-def rollout(env, nets: Networks, cfg: TrainConfig, params, normalizer, carry: Carry, key: jax.Array):
-    """`cfg.unroll_length` steps of every env under the stochastic policy.
+def rollout(env, nets: Networks, cfg: TrainConfig, params, normalizer, carry: Carry, key: jax.Array,
+            env_step: Callable | None = None):
+    """`cfg.unroll_length` steps of every env under the stochastic policy; `env_step(states,
+    actions)` steps the batch (default `jax.vmap(env.step)`; the trainer shards it over devices).
 
     Returns:
       the carry after the unroll, the `Batch`, and per-step metrics summed over the unroll.
     """
     n = env.n_pursuers
     scale = jp.asarray(env.action_scale, jp.float32)
+    env_step = jax.vmap(env.step) if env_step is None else env_step
 
     def step(c: Carry, k):
         es = c.env_state
@@ -361,7 +364,7 @@ def rollout(env, nets: Networks, cfg: TrainConfig, params, normalizer, carry: Ca
         raw = nets.dist.sample_no_postprocessing(logits, k)
         log_prob = nets.dist.log_prob(logits, raw)
         action = unbatchify(nets.dist.postprocess(raw), n) * scale
-        nxt = jax.vmap(env.step)(es, action)
+        nxt = env_step(es, action)
         done = nxt.done
         h = jp.where(per_agent(done, n)[:, None], 0.0, h)
         ret = c.episode_return + jp.mean(nxt.reward, axis=-1)
@@ -473,13 +476,13 @@ def sgd_epochs(params, opt_state, normalizer, batch: Batch, key, nets: Networks,
 
 
 def update(env, nets: Networks, cfg: TrainConfig, optimizer, ts: TrainState, carry: Carry,
-           place: Callable[[Batch], Batch] = lambda b: b):
-    """One PPO update: rollout at the state's curriculum stage, normalizer update (before SGD, as
-    in Brax), SGD epochs."""
+           place: Callable[[Batch], Batch] = lambda b: b, env_step: Callable | None = None):
+    """One PPO update: rollout at the state's curriculum stage (`env_step` as in `rollout`),
+    normalizer update (before SGD, as in Brax), SGD epochs."""
     key, k_roll, k_sgd = jax.random.split(ts.key, 3)
     es = jax.vmap(env.with_stage, (0, None))(carry.env_state, ts.stage)
     carry = carry.replace(env_state=es)
-    carry, batch, stats = rollout(env, nets, cfg, ts.params, ts.normalizer, carry, k_roll)
+    carry, batch, stats = rollout(env, nets, cfg, ts.params, ts.normalizer, carry, k_roll, env_step)
     rnd_state = ts.rnd
     if cfg.rnd_coef > 0:
         from pgf_mjx.rnd import RND
@@ -542,6 +545,17 @@ def _start_policy(cfg: TrainConfig, env):
     return policy
 
 
+def sharded_env_step(env, mesh: Mesh) -> Callable:
+    """`jax.vmap(env.step)` with each device of `mesh` stepping its own share of the env batch
+    (`jax.shard_map`): the env's batch-level work (the distance fields' and the allocation's
+    compactions, which gather the envs still running) stays within a device instead of gathering
+    across the whole sharded batch. One device: the plain vmap."""
+    step = jax.vmap(env.step)
+    if mesh.devices.size == 1:
+        return step
+    return jax.shard_map(step, mesh=mesh, in_specs=P("data"), out_specs=P("data"), check_vma=False)
+
+
 class Trainer:
     """The jitted pieces of one configuration, on one device mesh.
 
@@ -587,8 +601,9 @@ class Trainer:
             return Batch(**{f.name: c(getattr(b, f.name), self.batch_sharding if f.name == "hidden0" else seq)
                             for f in dataclasses.fields(Batch)})
 
+        self.env_step = sharded_env_step(self.env, self.mesh)
         self.step = jax.jit(
-            functools.partial(update, self.env, self.nets, cfg, self.optimizer, place=place),
+            functools.partial(update, self.env, self.nets, cfg, self.optimizer, place=place, env_step=self.env_step),
             in_shardings=(self.replicated, self.batch_sharding),
             out_shardings=(self.replicated, self.batch_sharding, self.replicated),
             donate_argnums=(1,),

@@ -75,8 +75,9 @@ class PGFConfig:
     field_compact: bool = True
     # under vmap, the allocator runs only on the envs that request when they are at most a quarter
     # of the batch (`_gated`: same results; speed only); False runs it on the whole batch whenever
-    # any env requests. Both compactions gather across the whole batch: on a multi-device mesh the
-    # gathered part is replicated on every device (exact; its speed there is not measured)
+    # any env requests. Both compactions gather across the batch they see: the trainer steps the
+    # envs under `jax.shard_map` (`mappo.sharded_env_step`), so on several devices each gathers
+    # within its own envs
     compact_allocation: bool = True
     # True: every env replans on the same steps (global tick % k == 0, carried through auto-resets)
     # and the planning goal is latched between them, so under vmap the A* loop runs on one step
