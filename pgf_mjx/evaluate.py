@@ -386,32 +386,53 @@ def merge(sources: list[str], out: Path) -> list[dict]:
 def mcnemar_p(only_a: int, only_b: int) -> float:
     """Two-sided exact McNemar p-value of paired binary outcomes: the binomial test of `only_a`
     against `only_b` (episodes captured by one method only) with p = 1/2; 1.0 when no pair differs."""
-    import math
-
     n = only_a + only_b
     if only_a < 0 or only_b < 0:
         raise ValueError(f"discordant counts must be >= 0, got {only_a} and {only_b}")
-    if n == 0:
+    k = min(only_a, only_b)
+    if 2 * k >= n - 1:  # a tie, or one apart: the smaller tail holds at least half the mass
         return 1.0
-    tail = sum(math.comb(n, k) for k in range(min(only_a, only_b) + 1)) / 2**n
-    return min(1.0, 2 * tail)
+    term = total = 1  # C(n, 0); C(n, j + 1) = C(n, j) (n - j) / (j + 1), exact in integers
+    for j in range(k):
+        term = term * (n - j) // (j + 1)
+        total += term
+    return min(1.0, 2 * (total / 2**n))
 
 
 def paired(rows: list[dict], records: list[dict], reference: str) -> list[dict]:
     """Every method against `reference` on the same episodes, per size: the episodes captured by
     both, by the reference only and by the other only, and the exact McNemar p-value. Pairs need
-    both methods' per-episode records and equal starts hashes (rows without a hash, such as PID
-    rows merged from rule_eval, or without records are skipped); a size where `reference` has no
-    row is skipped."""
+    both methods' per-episode records and equal starts hashes: a row without a hash (PID rows
+    merged from rule_eval), with other starts or without records is listed with the reason under
+    "skipped"; a size where `reference` has no row is left out, one where it has no records is an
+    error."""
+    import numpy as np
+
     by = {}
     for r in records:
-        captured = r["captured"] if isinstance(r["captured"], bool) else r["captured"] == "True"
-        by.setdefault((r["method"], int(r["size"])), {})[int(r["episode"])] = captured
+        c = r["captured"]
+        if isinstance(c, (bool, np.bool_)):
+            c = bool(c)
+        elif c in ("True", "False"):  # episodes.csv
+            c = c == "True"
+        else:
+            raise ValueError(f"captured must be a bool or 'True' / 'False', got {c!r} ({r['method']}, episode {r['episode']})")
+        episodes = by.setdefault((r["method"], int(r["size"])), {})
+        if int(r["episode"]) in episodes:
+            raise ValueError(f"{r['method']} on {r['size']}x{r['size']}: episode {r['episode']} recorded twice")
+        episodes[int(r["episode"])] = c
     starts = {(r["method"], int(r["size"])): r.get("starts") for r in rows}
     out = []
     for (method, size), st in starts.items():
         ref = (reference, size)
-        if method == reference or ref not in starts or st is None or st != starts[ref] or (method, size) not in by or ref not in by:
+        if method == reference or ref not in starts:
+            continue
+        if ref not in by:
+            raise ValueError(f"{reference} on {size}x{size} has no per-episode records: nothing to pair with")
+        why = ("no starts hash" if st is None else "other starts" if st != starts[ref]
+               else "no per-episode records" if (method, size) not in by else None)
+        if why is not None:
+            out.append({"size": size, "reference": reference, "method": method, "skipped": why})
             continue
         a, b = by[ref], by[(method, size)]
         if sorted(a) != sorted(b):
@@ -431,9 +452,15 @@ def paired_markdown(pairs: list[dict]) -> str:
              "method only, and the two-sided exact McNemar p-value.", "",
              "| size | reference | method | both | reference only | method only | neither | McNemar p |",
              "|---|---|---|---|---|---|---|---|"]
+    skipped = [r for r in pairs if "skipped" in r]
     for r in pairs:
+        if "skipped" in r:
+            continue
         lines.append(f"| {r['size']}x{r['size']} | {r['reference']} | {r['method']} | {r['both']} | {r['only_reference']} "
                      f"| {r['only_method']} | {r['neither']} | {r['mcnemar_p']:.3g} |")
+    if skipped:
+        lines += ["", "Not paired: " + "; ".join(f"{r['method']} on {r['size']}x{r['size']} ({r['skipped']})" for r in skipped) + "."]
+    lines += ["", "The p-values are per comparison, not corrected for the number of comparisons in the table."]
     return "\n".join(lines) + "\n"
 
 
@@ -443,10 +470,15 @@ def write_paired(folder: Path, reference: str) -> list[dict]:
     for f in (table, episodes):
         if not f.exists():
             raise FileNotFoundError(f"{f} not found: --paired takes a folder written by evaluate or --merge")
-    rows = json.loads(table.read_text())["rows"]
-    if reference not in {r["method"] for r in rows}:
-        raise ValueError(f"{table} has no method {reference!r}; its methods: {', '.join(sorted({r['method'] for r in rows}))}")
-    pairs = paired(rows, list(csv.DictReader(open(episodes))), reference)
+    try:
+        rows = json.loads(table.read_text())["rows"]
+        with open(episodes, newline="") as f:
+            records = list(csv.DictReader(f))
+        if reference not in {r["method"] for r in rows}:
+            raise ValueError(f"{table} has no method {reference!r}; its methods: {', '.join(sorted({r['method'] for r in rows}))}")
+        pairs = paired(rows, records, reference)
+    except (json.JSONDecodeError, KeyError, TypeError) as e:
+        raise ValueError(f"{folder} is not an evaluation folder written by evaluate or --merge ({type(e).__name__}: {e})") from e
     (folder / "paired.json").write_text(json.dumps(pairs, indent=1))
     (folder / "paired.md").write_text(paired_markdown(pairs))
     return pairs

@@ -553,6 +553,8 @@ def sharded_env_step(env, mesh: Mesh) -> Callable:
     step = jax.vmap(env.step)
     if mesh.devices.size == 1:
         return step
+    # check_vma=False: MJX's solver has lax.cond branches whose outputs are not typed per mesh axis;
+    # the body has no collectives and every output is the device's own share (P("data"))
     return jax.shard_map(step, mesh=mesh, in_specs=P("data"), out_specs=P("data"), check_vma=False)
 
 

@@ -160,8 +160,8 @@ def test_paired_counts_hand_made_episodes_and_skips_unmatched_starts(tmp_path, c
     import json
 
     outcomes = {  # method -> captured per episode of one size
-        "pgf_mappo": [True, True, False, True, False, False],
-        "euclidean": [True, False, True, False, False, False],
+        "pgf_mappo": [True, True, True, True, False, False],
+        "euclidean": [True, False, False, False, False, False],
         "vanilla_mappo": [False] * 6,  # other starts: never paired
         "pid": [True] * 6,  # no starts hash (a rule_eval row): never paired
     }
@@ -175,16 +175,30 @@ def test_paired_counts_hand_made_episodes_and_skips_unmatched_starts(tmp_path, c
         w.writeheader()
         w.writerows(records)
     evaluate.main(["--paired", str(tmp_path)])
-    assert "| 20x20 | pgf_mappo | euclidean | 1 | 2 | 1 | 2 |" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "| 20x20 | pgf_mappo | euclidean | 1 | 3 | 0 | 2 | 0.25 |" in out
+    assert "pid on 20x20 (no starts hash)" in out and "vanilla_mappo on 20x20 (other starts)" in out
     pairs = json.loads((tmp_path / "paired.json").read_text())
-    assert pairs == [{"size": 20, "reference": "pgf_mappo", "method": "euclidean", "episodes": 6, "both": 1,
-                      "only_reference": 2, "only_method": 1, "neither": 2, "mcnemar_p": 1.0}]
-    # the reference must be a method of the table; episode sets must agree
+    assert [p for p in pairs if "skipped" not in p] == [
+        {"size": 20, "reference": "pgf_mappo", "method": "euclidean", "episodes": 6, "both": 1, "only_reference": 3,
+         "only_method": 0, "neither": 2, "mcnemar_p": 0.25}]
+    assert sorted(p["method"] for p in pairs if "skipped" in p) == ["pid", "vanilla_mappo"]
+    # in-memory records (bools, numpy bools) pair the same as the CSV's strings
+    live = [{**r, "captured": np.bool_(r["captured"] == "True") if i % 2 else r["captured"] == "True"}
+            for i, r in enumerate(records)]
+    assert evaluate.paired(rows, live, "pgf_mappo") == pairs
+    # bad input: unknown reference, other episode sets, unreadable outcomes, no reference records, no folder
     with pytest.raises(SystemExit):
         evaluate.main(["--paired", str(tmp_path), "--reference", "nope"])
     assert "no method 'nope'" in capsys.readouterr().err
     with pytest.raises(ValueError, match="different episode sets"):
         evaluate.paired(rows, [r for r in records if (r["method"], r["episode"]) != ("euclidean", "5")], "pgf_mappo")
+    with pytest.raises(ValueError, match="captured must be"):
+        evaluate.paired(rows, [{**records[0], "captured": "1"}], "pgf_mappo")
+    with pytest.raises(ValueError, match="recorded twice"):
+        evaluate.paired(rows, records + records[:1], "pgf_mappo")
+    with pytest.raises(ValueError, match="no per-episode records"):
+        evaluate.paired(rows, [r for r in records if r["method"] != "pgf_mappo"], "pgf_mappo")
     with pytest.raises(SystemExit):
         evaluate.main(["--paired", str(tmp_path / "missing")])
     assert "table1.json not found" in capsys.readouterr().err
