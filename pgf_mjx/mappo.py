@@ -603,9 +603,9 @@ class Trainer:
             return Batch(**{f.name: c(getattr(b, f.name), self.batch_sharding if f.name == "hidden0" else seq)
                             for f in dataclasses.fields(Batch)})
 
-        self.env_step = sharded_env_step(self.env, self.mesh)
+        env_step = sharded_env_step(self.env, self.mesh)
         self.step = jax.jit(
-            functools.partial(update, self.env, self.nets, cfg, self.optimizer, place=place, env_step=self.env_step),
+            functools.partial(update, self.env, self.nets, cfg, self.optimizer, place=place, env_step=env_step),
             in_shardings=(self.replicated, self.batch_sharding),
             out_shardings=(self.replicated, self.batch_sharding, self.replicated),
             donate_argnums=(1,),
