@@ -545,17 +545,30 @@ def _start_policy(cfg: TrainConfig, env):
     return policy
 
 
-def sharded_env_step(env, mesh: Mesh) -> Callable:
-    """`jax.vmap(env.step)` with each device of `mesh` stepping its own share of the env batch
-    (`jax.shard_map`): the env's batch-level work (the distance fields' and the allocation's
-    compactions, which gather the envs still running) stays within a device instead of gathering
-    across the whole sharded batch. One device: the plain vmap."""
-    step = jax.vmap(env.step)
+def sharded_vmap(fn: Callable, mesh: Mesh, in_axes: tuple[int | None, ...]) -> Callable:
+    """`jax.vmap(fn, in_axes)` with each device of `mesh` running its own share of the batch
+    (`jax.shard_map`; arguments of axis None are replicated): the env's batch-level work (the
+    distance fields' and the allocation's compactions, which gather the envs still running) stays
+    within a device instead of gathering across the whole sharded batch. One device: the plain vmap."""
+    f = jax.vmap(fn, in_axes=in_axes)
     if mesh.devices.size == 1:
-        return step
+        return f
+    specs = tuple(P() if a is None else P("data") for a in in_axes)
     # check_vma=False: MJX's solver has lax.cond branches whose outputs are not typed per mesh axis;
     # the body has no collectives and every output is the device's own share (P("data"))
-    return jax.shard_map(step, mesh=mesh, in_specs=P("data"), out_specs=P("data"), check_vma=False)
+    return jax.shard_map(f, mesh=mesh, in_specs=specs, out_specs=P("data"), check_vma=False)
+
+
+def sharded_env_step(env, mesh: Mesh) -> Callable:
+    """`(states[B], actions[B]) -> states[B]`: `env.step` per env, each device stepping its own
+    share (`sharded_vmap`)."""
+    return sharded_vmap(env.step, mesh, (0, 0))
+
+
+def sharded_env_reset(env, mesh: Mesh) -> Callable:
+    """`(keys[B], stage) -> states[B]`: `env.reset` per key at one curriculum stage, each device
+    resetting its own share (`sharded_vmap`)."""
+    return sharded_vmap(env.reset, mesh, (0, None))
 
 
 class Trainer:
@@ -595,6 +608,7 @@ class Trainer:
         self.batch_sharding = NamedSharding(self.mesh, P("data"))
         self.replicated = NamedSharding(self.mesh, P())
         self.init = jax.jit(self._init, out_shardings=self.replicated)
+        self._env_reset = sharded_env_reset(self.env, self.mesh)
         self.reset = jax.jit(self._reset, out_shardings=self.batch_sharding)
         seq = NamedSharding(self.mesh, P(None, "data"))  # time-major [T, S, ...]
 
@@ -636,7 +650,7 @@ class Trainer:
 
     def _reset(self, key: jax.Array, stage: jax.Array) -> Carry:
         b, n = self.cfg.num_envs, self.env.n_pursuers
-        es = jax.vmap(lambda k: self.env.reset(k, stage))(jax.random.split(key, b))
+        es = self._env_reset(jax.random.split(key, b), stage)
         zeros = jp.zeros((b,), jp.int32)
         return Carry(env_state=es, hidden=self.nets.initial_hidden(b * n), episode_return=jp.zeros((b,)),
                      episode_length=jp.zeros((b,)), episode_start=zeros)

@@ -372,16 +372,26 @@ _TWO_DEVICES = textwrap.dedent(
         per_device = sorted(set(int(r) for r in re.findall(r"f32\[(\d+),32\]\{1,0\} dot\(", hlo)))
         out[n] = {"losses": losses, "shards": len(carry.hidden.sharding.device_set), "dot_rows": per_device,
                   "param": float(np.asarray(jax.tree.leaves(ts.params)[0]).sum())}
-    # the PGF env's step on 2 devices: each device solves the distance fields of its own 2 envs x
-    # 3 agents (6 grids of 40 x 40), never the global 12 (no compaction across the sharded batch)
+    # the PGF env's step and reset on 2 devices: each device solves the distance fields of its own
+    # 2 envs x 3 agents (6 grids of 40 x 40), never the global 12 (no compaction across the sharded batch)
     import jax.numpy as jp
     from pgf_mjx import rule_eval
     pe = rule_eval.make_envs(10, 1, {})
-    es = jax.eval_shape(jax.vmap(lambda k: pe.reset(k, jp.int32(4))), jax.random.split(jax.random.PRNGKey(0), 4))
+    keys = jax.random.split(jax.random.PRNGKey(0), 4)
+    es = jax.eval_shape(jax.vmap(lambda k: pe.reset(k, jp.int32(4))), keys)
     act = jax.ShapeDtypeStruct((4, pe.n_pursuers, pe.action_size), jp.float32)
+    count = lambda txt: {g: len(re.findall(r"\[" + g + r",40,40\]", txt)) for g in ("12", "6")}
     for n in (1, 2):
-        txt = str(jax.make_jaxpr(mappo.sharded_env_step(pe, mappo.make_mesh(n)))(es, act))
-        out[n]["grids"] = {g: len(re.findall(r"\[" + g + r",40,40\]", txt)) for g in ("12", "6")}
+        mesh = mappo.make_mesh(n)
+        out[n]["grids"] = count(str(jax.make_jaxpr(mappo.sharded_env_step(pe, mesh))(es, act)))
+        out[n]["reset_grids"] = count(str(jax.make_jaxpr(mappo.sharded_env_reset(pe, mesh))(keys, jp.int32(4))))
+    # the sharded reset gives the plain vmap's states
+    ref = jax.jit(jax.vmap(lambda k: pe.reset(k, jp.int32(4))))(keys)
+    got = jax.jit(mappo.sharded_env_reset(pe, mappo.make_mesh(2)))(keys, jp.int32(4))
+    leaves = list(zip(jax.tree.leaves(ref), jax.tree.leaves(got)))
+    out["reset_leaves"] = len(leaves)
+    out["reset_mismatch"] = [i for i, (a, b) in enumerate(leaves)
+                             if not np.array_equal(np.asarray(a), np.asarray(b), equal_nan=np.asarray(a).dtype.kind == "f")]
     print(json.dumps(out))
     """
 )
@@ -399,6 +409,9 @@ def test_two_cpu_devices_match_one():
     np.testing.assert_allclose(out["2"]["param"], out["1"]["param"], rtol=1e-4)
     assert out["1"]["grids"]["12"] > 0 and out["1"]["grids"]["6"] == 0, out["1"]["grids"]
     assert out["2"]["grids"]["6"] > 0 and out["2"]["grids"]["12"] == 0, out["2"]["grids"]
+    assert out["1"]["reset_grids"]["12"] > 0 and out["1"]["reset_grids"]["6"] == 0, out["1"]["reset_grids"]
+    assert out["2"]["reset_grids"]["6"] > 0 and out["2"]["reset_grids"]["12"] == 0, out["2"]["reset_grids"]
+    assert out["reset_leaves"] > 10 and out["reset_mismatch"] == [], out["reset_mismatch"]
 
 
 def test_one_update_on_the_pgf_env():
