@@ -4,11 +4,16 @@ ever had it in its field of view), with the pursuer-target distances that explai
 
     python -m pgf_mjx.anatomy --method pid --size 15 --episodes 64 --layout-set dev --seed 11
     python -m pgf_mjx.anatomy --method pgf_mappo --checkpoints checkpoints/ft20 --size 15 --layout-set dev
+    python -m pgf_mjx.anatomy --method pgf_mappo --checkpoints checkpoints/ft20 --size 20 --guidance   # A* vs straight line
 
 Per episode (until it ends; each figure is read from the state after a step, so the spawn state
 itself is not counted): the first step the target is visible (-1: never), the steps it is visible,
 the closest any pursuer comes to it, the steps some pursuer is within R_fov of it (in view or
-occluded), and the steps the evader perceives a pursuer (it flees then). The starts,
+occluded), and the steps the evader perceives a pursuer (it flees then). `--guidance` (methods with A* guidance)
+adds how far the A* guidance is from what Euclidean guidance would give on the same steps: per
+HFSM mode, over agent-steps whose sub-goal is more than 1 m away, the share where the A* direction
+is more than 45 / 90 deg off the straight line to the sub-goal, and where the A* distance exceeds
+the straight-line one by more than 20% (a detour). The starts,
 headings and evader keys are `evaluate`'s for the same --size, --layouts, --episodes, --seed and
 --layout-set; choose on dev layouts, never on the evaluation ones.
 """
@@ -17,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 from pathlib import Path
 
 import numpy as np
@@ -61,6 +67,44 @@ def classify(captured, seen, evader_sees, distance, r_fov, done) -> list[dict]:
     return out
 
 
+def guidance_step(pe, s) -> dict:
+    """What a batched PGF state after one step records for `guidance_summary`, per pursuer: the
+    cosine between the A* guidance direction and the straight line to the sub-goal, the
+    straight-line and the layer's (A*) distance to the sub-goal, the HFSM mode, the episode's end."""
+    import jax.numpy as jp
+
+    n = pe.n_pursuers
+    line = s.layer.hfsm.subgoal - s.env.pose[:, :n, :2]
+    euclid = jp.linalg.norm(line, axis=-1)
+    cos = jp.sum(s.layer.guide_world * line, axis=-1) / jp.maximum(euclid, 1e-6)
+    return {"cos": cos, "euclid": euclid, "goal_distance": s.layer.distance, "mode": s.layer.hfsm.mode, "done": s.done}
+
+
+def guidance_summary(cos, euclid, distance, mode, done, min_distance: float = 1.0) -> list[dict]:
+    """One row per HFSM mode from a (T, E, N) trace (`guidance_step` stacked over T steps; `done`
+    (T, E) after each step): over the agent-steps while the episode runs whose sub-goal is more than
+    `min_distance` m away, their share, and the fractions where the A* direction is more than 45 /
+    90 deg off the straight line and where the A* distance exceeds it by more than 20%."""
+    from pgf_mjx import hfsm
+
+    cos, euclid, distance = (np.asarray(x, float) for x in (cos, euclid, distance))
+    mode, done = np.asarray(mode), np.asarray(done, bool)
+    if cos.ndim != 3 or done.shape != cos.shape[:2]:
+        raise ValueError(f"trace must be (steps, episodes, pursuers) with done (steps, episodes), got {cos.shape} and {done.shape}")
+    live = ~np.vstack([np.zeros((1, done.shape[1]), bool), done[:-1]])
+    far = live[..., None] & (euclid > min_distance)
+    rows = []
+    for code, name in ((hfsm.EXPLORATION, "exploration"), (hfsm.PURSUIT, "pursuit")):
+        m = far & (mode == code)
+        k = int(m.sum())
+        frac = lambda x: float(np.mean(x[m])) if k else None  # noqa: E731
+        detour = distance / np.maximum(euclid, 1e-6)
+        rows.append({"mode": name, "agent_steps": k, "share": k / max(1, int(far.sum())),
+                     "off_45": frac(cos < math.cos(math.pi / 4)), "off_90": frac(cos < 0.0),
+                     "detour_20": frac(detour > 1.2), "median_detour": float(np.median(detour[m])) if k else None})
+    return rows
+
+
 def summary(episodes: list[dict]) -> list[dict]:
     """One row per outcome: count, share, and medians of the per-episode figures."""
     rows = []
@@ -87,19 +131,23 @@ def setup(method: str, checkpoints: str = "checkpoints", policies: dict[str, str
 def run(method: str, size: int, episodes: int, layouts: int = 50, steps: int = 512, seed: int = 0,
         layout_set: str = "dev", checkpoints: str = "checkpoints", policies: dict[str, str] | None = None) -> tuple[list[dict], str]:
     """(per-episode anatomy, hash of the starts as `evaluate` reports it) of one method."""
-    return run_setup(setup(method, checkpoints, policies), size, episodes, layouts, steps, seed, layout_set)
+    return run_setup(setup(method, checkpoints, policies), size, episodes, layouts, steps, seed, layout_set)[:2]
 
 
 def run_setup(method_setup: tuple, size: int, episodes: int, layouts: int = 50, steps: int = 512, seed: int = 0,
-              layout_set: str = "dev") -> tuple[list[dict], str]:
-    """`run` of a method already set up (`setup`'s switches and policy)."""
+              layout_set: str = "dev", guidance: bool = False) -> tuple[list[dict], str, list[dict] | None]:
+    """`run` of a method already set up (`setup`'s switches and policy), plus, with `guidance`,
+    `guidance_summary` of the same rollout (else None)."""
     from pgf_mjx import evaluate
 
     switches, policy = method_setup
     ev = evaluate.Evaluator(size, episodes, layouts, steps, seed, layout_set)
-    last, trace = ev.trace(switches, policy, trace_step)
+    record = (lambda pe, s: {**trace_step(pe, s), **guidance_step(pe, s)}) if guidance else trace_step
+    last, trace = ev.trace(switches, policy, record)
     episodes_ = classify(last.env.terminated, trace["seen"], trace["evader_sees"], trace["distance"], trace["r_fov"], trace["done"])
-    return episodes_, ev.starts
+    guide = (guidance_summary(trace["cos"], trace["euclid"], trace["goal_distance"], trace["mode"], trace["done"])
+             if guidance else None)
+    return episodes_, ev.starts, guide
 
 
 def main(argv=None) -> None:
@@ -115,6 +163,8 @@ def main(argv=None) -> None:
     p.add_argument("--layout-set", default="dev", choices=["dev", "eval"])
     p.add_argument("--checkpoints", default="checkpoints")
     p.add_argument("--policy", action="append", default=[], metavar="NAME=DIR")
+    p.add_argument("--guidance", action="store_true",
+                   help="also: how far the A* guidance is from the straight line (methods with A* guidance)")
     p.add_argument("--out", default=None, help="a JSON file for the per-episode records and the summary")
     args = p.parse_args(argv)
     policies = evaluate.parse_policies(p, args.policy)
@@ -122,7 +172,11 @@ def main(argv=None) -> None:
         method_setup = setup(args.method, args.checkpoints, policies)
     except (ValueError, FileNotFoundError) as e:
         p.error(str(e))
-    episodes, starts = run_setup(method_setup, args.size, args.episodes, args.layouts, args.steps, args.seed, args.layout_set)
+    if args.guidance and method_setup[0].get("guidance", "astar") != "astar":
+        p.error(f"--guidance compares A* with the straight line; {args.method} runs guidance "
+                f"{method_setup[0]['guidance']!r}: choose a method with A* guidance (pid, pgf_mappo, no_suppression)")
+    episodes, starts, guide = run_setup(method_setup, args.size, args.episodes, args.layouts, args.steps, args.seed,
+                                        args.layout_set, guidance=args.guidance)
     rows = summary(episodes)
     print(f"{args.method}, {args.size}x{args.size}, {args.episodes} episodes, {args.layout_set} layouts, seed {args.seed}, starts {starts}")
     print("| outcome | episodes | share | median closest distance (m) | median steps within R_fov "
@@ -132,9 +186,19 @@ def main(argv=None) -> None:
     for r in rows:
         print(f"| {r['outcome']} | {r['episodes']} | {r['share']:.1%} | {fmt(r['median_min_distance'])} "
               f"| {fmt(r['median_steps_within_r_fov'])} | {fmt(r['median_evader_sees_steps'])} | {fmt(r['median_seen_steps'])} |")
+    if guide is not None:
+        print("\n| HFSM mode | agent-steps (sub-goal > 1 m) | share | A* > 45 deg off the line | > 90 deg | A* distance > 1.2 x line | median ratio |")
+        print("|---|---|---|---|---|---|---|")
+        pct = lambda x: "-" if x is None else f"{x:.1%}"  # noqa: E731
+        for r in guide:
+            print(f"| {r['mode']} | {r['agent_steps']} | {r['share']:.1%} | {pct(r['off_45'])} | {pct(r['off_90'])} "
+                  f"| {pct(r['detour_20'])} | {fmt(r['median_detour'])} |")
     if args.out:
         Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.out).write_text(json.dumps({"args": vars(args), "starts": starts, "summary": rows, "episodes": episodes}, indent=1))
+        record = {"args": vars(args), "starts": starts, "summary": rows, "episodes": episodes}
+        if guide is not None:
+            record["guidance"] = guide
+        Path(args.out).write_text(json.dumps(record, indent=1))
 
 
 if __name__ == "__main__":

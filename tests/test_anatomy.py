@@ -68,3 +68,48 @@ def test_cli_bad_arguments_are_errors_before_anything_compiles(capsys):
     assert "one method at a time" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         anatomy.main(["--method", "pgf_mappo", "--checkpoints", "no/such/folder"])
+
+
+def test_guidance_summary_hand_made_trace():
+    """3 steps x 2 episodes x 2 pursuers: episode 1 ends on step 0 (its later steps never count),
+    sub-goals within 1 m never count; cosines / distances chosen so each fraction is known."""
+    P, X = 0, 1  # hfsm.PURSUIT, hfsm.EXPLORATION
+    cos = np.array([[[1.0, 0.5], [0.0, 0.0]], [[-0.2, 0.9], [0.0, 0.0]], [[0.6, 1.0], [-1.0, -1.0]]])
+    euclid = np.array([[[2.0, 3.0], [2.0, 2.0]], [[4.0, 0.5], [2.0, 2.0]], [[2.0, 2.0], [2.0, 2.0]]])
+    distance = np.array([[[2.0, 6.0], [9.0, 9.0]], [[4.4, 9.0], [9.0, 9.0]], [[3.0, 2.0], [9.0, 9.0]]])
+    mode = np.array([[[X, X], [X, P]], [[X, X], [X, X]], [[P, X], [P, P]]])
+    done = np.array([[False, True], [False, True], [False, True]])
+    rows = {r["mode"]: r for r in anatomy.guidance_summary(cos, euclid, distance, mode, done)}
+    # counted: episode 0 all steps except pursuer 1 at step 1 (0.5 m), episode 1 step 0 only
+    ex, pu = rows["exploration"], rows["pursuit"]
+    assert ex["agent_steps"] == 5 and pu["agent_steps"] == 2  # ex: (0,0,0) (0,0,1) (1,0,0) (2,0,1) (0,1,0)
+    assert ex["share"] == pytest.approx(5 / 7)
+    # exploration cosines 1.0, 0.5, -0.2, 1.0, 0.0: below cos 45 deg: 0.5, -0.2, 0.0; below 0: -0.2
+    assert ex["off_45"] == pytest.approx(3 / 5) and ex["off_90"] == pytest.approx(1 / 5)
+    # ratios 1.0, 2.0, 1.1, 1.0, 4.5: above 1.2: 2.0 and 4.5
+    assert ex["detour_20"] == pytest.approx(2 / 5) and ex["median_detour"] == pytest.approx(1.1)
+    # pursuit: (2,0,0) cos 0.6 ratio 1.5 and (0,1,1) cos 0.0 ratio 4.5
+    assert pu["off_45"] == pytest.approx(1.0) and pu["off_90"] == 0.0 and pu["detour_20"] == 1.0
+    with pytest.raises(ValueError, match="steps, episodes, pursuers"):
+        anatomy.guidance_summary(cos[:, :, 0], euclid[:, :, 0], distance[:, :, 0], mode[:, :, 0], done)
+
+
+def test_guidance_step_reads_the_line_to_the_subgoal():
+    """`guidance_step` on a stand-in batched state (1 env, 2 pursuers + evader): no compile needed."""
+    import jax.numpy as jp
+
+    env = SimpleNamespace(pose=jp.array([[[0.0, 0.0, 0.0], [1.0, 1.0, 0.0], [5.0, 5.0, 0.0]]]))
+    layer = SimpleNamespace(
+        hfsm=SimpleNamespace(subgoal=jp.array([[[3.0, 0.0], [1.0, 3.0]]]), mode=jp.array([[1, 0]])),
+        guide_world=jp.array([[[0.0, 1.0], [0.0, 1.0]]]), distance=jp.array([[4.0, 2.0]]),
+    )
+    rec = anatomy.guidance_step(SimpleNamespace(n_pursuers=2), SimpleNamespace(env=env, layer=layer, done=jp.array([False])))
+    np.testing.assert_allclose(np.asarray(rec["cos"]), [[0.0, 1.0]], atol=1e-6)  # a wall ahead: guided sideways
+    np.testing.assert_allclose(np.asarray(rec["euclid"]), [[3.0, 2.0]])
+    np.testing.assert_allclose(np.asarray(rec["goal_distance"]), [[4.0, 2.0]])
+
+
+def test_guidance_needs_a_method_with_astar_guidance(capsys):
+    with pytest.raises(SystemExit):
+        anatomy.main(["--method", "euclidean", "--guidance"])
+    assert "choose a method with A* guidance" in capsys.readouterr().err
