@@ -41,6 +41,13 @@ def trace_step(pe, s) -> dict:
             "distance": jp.min(gap, axis=-1), "r_fov": s.env.params.r_fov, "done": s.done}
 
 
+def running(done) -> np.ndarray:
+    """(T, E) bool: the episode was still running before step t, so step t counts (the ending step
+    included), from `done` (T, E) after each step."""
+    done = np.asarray(done, bool)
+    return ~np.vstack([np.zeros((1, done.shape[1]), bool), done[:-1]])
+
+
 def classify(captured, seen, evader_sees, distance, r_fov, done) -> list[dict]:
     """Per-episode anatomy from a (T, E) trace (`trace_step` stacked over T steps; `done` after
     each step) and the episodes' `captured` (E,): steps count while the episode runs, i.e. up to
@@ -50,8 +57,7 @@ def classify(captured, seen, evader_sees, distance, r_fov, done) -> list[dict]:
     distance, r_fov = np.asarray(distance, float), np.asarray(r_fov, float)
     if seen.ndim != 2 or seen.shape[1] != captured.shape[0]:
         raise ValueError(f"trace must be (steps, episodes) with episodes = {captured.shape[0]}, got {seen.shape}")
-    # a step counts while the episode was running before it (the ending step included)
-    live = ~np.vstack([np.zeros((1, seen.shape[1]), bool), done[:-1]])
+    live = running(done)
     out = []
     for e in range(captured.shape[0]):
         on = live[:, e]
@@ -91,14 +97,13 @@ def guidance_summary(cos, euclid, distance, mode, done, min_distance: float = 1.
     mode, done = np.asarray(mode), np.asarray(done, bool)
     if cos.ndim != 3 or done.shape != cos.shape[:2]:
         raise ValueError(f"trace must be (steps, episodes, pursuers) with done (steps, episodes), got {cos.shape} and {done.shape}")
-    live = ~np.vstack([np.zeros((1, done.shape[1]), bool), done[:-1]])
-    far = live[..., None] & (euclid > min_distance)
+    far = running(done)[..., None] & (euclid > min_distance)
+    detour = distance / np.maximum(euclid, 1e-6)
     rows = []
     for code, name in ((hfsm.EXPLORATION, "exploration"), (hfsm.PURSUIT, "pursuit")):
         m = far & (mode == code)
         k = int(m.sum())
         frac = lambda x: float(np.mean(x[m])) if k else None  # noqa: E731
-        detour = distance / np.maximum(euclid, 1e-6)
         rows.append({"mode": name, "agent_steps": k, "share": k / max(1, int(far.sum())),
                      "off_45": frac(cos < math.cos(math.pi / 4)), "off_90": frac(cos < 0.0),
                      "detour_20": frac(detour > 1.2), "median_detour": float(np.median(detour[m])) if k else None})

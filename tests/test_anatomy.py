@@ -73,7 +73,8 @@ def test_cli_bad_arguments_are_errors_before_anything_compiles(capsys):
 def test_guidance_summary_hand_made_trace():
     """3 steps x 2 episodes x 2 pursuers: episode 1 ends on step 0 (its later steps never count),
     sub-goals within 1 m never count; cosines / distances chosen so each fraction is known."""
-    P, X = 0, 1  # hfsm.PURSUIT, hfsm.EXPLORATION
+    from pgf_mjx.hfsm import EXPLORATION as X, PURSUIT as P
+
     cos = np.array([[[1.0, 0.5], [0.0, 0.0]], [[-0.2, 0.9], [0.0, 0.0]], [[0.6, 1.0], [-1.0, -1.0]]])
     euclid = np.array([[[2.0, 3.0], [2.0, 2.0]], [[4.0, 0.5], [2.0, 2.0]], [[2.0, 2.0], [2.0, 2.0]]])
     distance = np.array([[[2.0, 6.0], [9.0, 9.0]], [[4.4, 9.0], [9.0, 9.0]], [[3.0, 2.0], [9.0, 9.0]]])
