@@ -86,6 +86,22 @@ def guidance_step(pe, s) -> dict:
     return {"cos": cos, "euclid": euclid, "goal_distance": s.layer.distance, "mode": s.layer.hfsm.mode, "done": s.done}
 
 
+def _guidance_trace(cos, euclid, distance, done):
+    cos, euclid, distance = (np.asarray(x, float) for x in (cos, euclid, distance))
+    done = np.asarray(done, bool)
+    if cos.ndim != 3 or done.shape != cos.shape[:2]:
+        raise ValueError(f"trace must be (steps, episodes, pursuers) with done (steps, episodes), got {cos.shape} and {done.shape}")
+    return cos, euclid, distance / np.maximum(euclid, 1e-6), running(done)[..., None]
+
+
+def _guidance_row(m, cos, detour) -> dict:
+    """The A*-vs-line fractions over the agent-steps of mask `m`."""
+    k = int(m.sum())
+    frac = lambda x: float(np.mean(x[m])) if k else None  # noqa: E731
+    return {"agent_steps": k, "off_45": frac(cos < math.cos(math.pi / 4)), "off_90": frac(cos < 0.0),
+            "detour_20": frac(detour > 1.2), "median_detour": float(np.median(detour[m])) if k else None}
+
+
 def guidance_summary(cos, euclid, distance, mode, done, min_distance: float = 1.0) -> list[dict]:
     """One row per HFSM mode from a (T, E, N) trace (`guidance_step` stacked over T steps; `done`
     (T, E) after each step): over the agent-steps while the episode runs whose sub-goal is more than
@@ -93,21 +109,22 @@ def guidance_summary(cos, euclid, distance, mode, done, min_distance: float = 1.
     90 deg off the straight line and where the A* distance exceeds it by more than 20%."""
     from pgf_mjx import hfsm
 
-    cos, euclid, distance = (np.asarray(x, float) for x in (cos, euclid, distance))
-    mode, done = np.asarray(mode), np.asarray(done, bool)
-    if cos.ndim != 3 or done.shape != cos.shape[:2]:
-        raise ValueError(f"trace must be (steps, episodes, pursuers) with done (steps, episodes), got {cos.shape} and {done.shape}")
-    far = running(done)[..., None] & (euclid > min_distance)
-    detour = distance / np.maximum(euclid, 1e-6)
+    cos, euclid, detour, live = _guidance_trace(cos, euclid, distance, done)
+    far = live & (euclid > min_distance)
     rows = []
     for code, name in ((hfsm.EXPLORATION, "exploration"), (hfsm.PURSUIT, "pursuit")):
-        m = far & (mode == code)
-        k = int(m.sum())
-        frac = lambda x: float(np.mean(x[m])) if k else None  # noqa: E731
-        rows.append({"mode": name, "agent_steps": k, "share": k / max(1, int(far.sum())),
-                     "off_45": frac(cos < math.cos(math.pi / 4)), "off_90": frac(cos < 0.0),
-                     "detour_20": frac(detour > 1.2), "median_detour": float(np.median(detour[m])) if k else None})
+        row = _guidance_row(far & (np.asarray(mode) == code), cos, detour)
+        rows.append({"mode": name, **row, "share": row["agent_steps"] / max(1, int(far.sum()))})
     return rows
+
+
+def guidance_bands(cos, euclid, distance, done, edges: tuple[float, ...] = (1.0, 3.0, 6.0)) -> list[dict]:
+    """`guidance_summary`'s fractions by straight-line distance to the sub-goal (every mode): one
+    row per band [edges[i], edges[i+1]) and a last one from edges[-1] on (upper bound None), m."""
+    cos, euclid, detour, live = _guidance_trace(cos, euclid, distance, done)
+    bounds = list(zip(edges, [*edges[1:], math.inf]))
+    return [{"band": [lo, hi if hi < math.inf else None], **_guidance_row(live & (euclid >= lo) & (euclid < hi), cos, detour)}
+            for lo, hi in bounds]
 
 
 def summary(episodes: list[dict]) -> list[dict]:
@@ -142,7 +159,7 @@ def run(method: str, size: int, episodes: int, layouts: int = 50, steps: int = 5
 def run_setup(method_setup: tuple, size: int, episodes: int, layouts: int = 50, steps: int = 512, seed: int = 0,
               layout_set: str = "dev", guidance: bool = False) -> tuple[list[dict], str, list[dict] | None]:
     """`run` of a method already set up (`setup`'s switches and policy), plus, with `guidance`,
-    `guidance_summary` of the same rollout (else None)."""
+    {"modes": `guidance_summary`, "bands": `guidance_bands`} of the same rollout (else None)."""
     from pgf_mjx import evaluate
 
     switches, policy = method_setup
@@ -150,8 +167,10 @@ def run_setup(method_setup: tuple, size: int, episodes: int, layouts: int = 50, 
     record = (lambda pe, s: {**trace_step(pe, s), **guidance_step(pe, s)}) if guidance else trace_step
     last, trace = ev.trace(switches, policy, record)
     episodes_ = classify(last.env.terminated, trace["seen"], trace["evader_sees"], trace["distance"], trace["r_fov"], trace["done"])
-    guide = (guidance_summary(trace["cos"], trace["euclid"], trace["goal_distance"], trace["mode"], trace["done"])
-             if guidance else None)
+    guide = None
+    if guidance:
+        g = trace["cos"], trace["euclid"], trace["goal_distance"]
+        guide = {"modes": guidance_summary(*g, trace["mode"], trace["done"]), "bands": guidance_bands(*g, trace["done"])}
     return episodes_, ev.starts, guide
 
 
@@ -195,14 +214,21 @@ def main(argv=None) -> None:
         print("\n| HFSM mode | agent-steps (sub-goal > 1 m) | share | A* > 45 deg off the line | > 90 deg | A* distance > 1.2 x line | median ratio |")
         print("|---|---|---|---|---|---|---|")
         pct = lambda x: "-" if x is None else f"{x:.1%}"  # noqa: E731
-        for r in guide:
+        for r in guide["modes"]:
             print(f"| {r['mode']} | {r['agent_steps']} | {r['share']:.1%} | {pct(r['off_45'])} | {pct(r['off_90'])} "
+                  f"| {pct(r['detour_20'])} | {fmt(r['median_detour'])} |")
+        print("\n| straight line to the sub-goal (m) | agent-steps | A* > 45 deg off the line | > 90 deg | A* distance > 1.2 x line | median ratio |")
+        print("|---|---|---|---|---|---|")
+        for r in guide["bands"]:
+            lo, hi = r["band"]
+            band = f"{lo:g}+" if hi is None else f"{lo:g}-{hi:g}"
+            print(f"| {band} | {r['agent_steps']} | {pct(r['off_45'])} | {pct(r['off_90'])} "
                   f"| {pct(r['detour_20'])} | {fmt(r['median_detour'])} |")
     if args.out:
         Path(args.out).parent.mkdir(parents=True, exist_ok=True)
         record = {"args": vars(args), "starts": starts, "summary": rows, "episodes": episodes}
         if guide is not None:
-            record["guidance"] = guide
+            record["guidance"], record["guidance_bands"] = guide["modes"], guide["bands"]
         Path(args.out).write_text(json.dumps(record, indent=1))
 
 

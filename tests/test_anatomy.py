@@ -95,6 +95,25 @@ def test_guidance_summary_hand_made_trace():
         anatomy.guidance_summary(cos[:, :, 0], euclid[:, :, 0], distance[:, :, 0], mode[:, :, 0], done)
 
 
+def test_guidance_bands_hand_made_trace():
+    """The trace of the test above by straight-line distance to the sub-goal, every mode."""
+    cos = np.array([[[1.0, 0.5], [0.0, 0.0]], [[-0.2, 0.9], [0.0, 0.0]], [[0.6, 1.0], [-1.0, -1.0]]])
+    euclid = np.array([[[2.0, 3.0], [2.0, 2.0]], [[4.0, 0.5], [2.0, 2.0]], [[2.0, 2.0], [2.0, 2.0]]])
+    distance = np.array([[[2.0, 6.0], [9.0, 9.0]], [[4.4, 9.0], [9.0, 9.0]], [[3.0, 2.0], [9.0, 9.0]]])
+    done = np.array([[False, True], [False, True], [False, True]])
+    near, mid, far = anatomy.guidance_bands(cos, euclid, distance, done)
+    assert [near["band"], mid["band"], far["band"]] == [[1.0, 3.0], [3.0, 6.0], [6.0, None]]
+    # 1-3 m: cosines 1.0, 0.0, 0.0, 0.6, 1.0 and ratios 1.0, 4.5, 4.5, 1.5, 1.0
+    assert near["agent_steps"] == 5 and near["off_45"] == pytest.approx(3 / 5) and near["off_90"] == 0.0
+    assert near["detour_20"] == pytest.approx(3 / 5) and near["median_detour"] == pytest.approx(1.5)
+    # 3-6 m: cosines 0.5, -0.2 and ratios 2.0, 1.1
+    assert mid["agent_steps"] == 2 and mid["off_45"] == 1.0 and mid["off_90"] == 0.5
+    assert mid["detour_20"] == 0.5 and mid["median_detour"] == pytest.approx(1.55)
+    assert far["agent_steps"] == 0 and far["off_45"] is None and far["median_detour"] is None
+    (every,) = anatomy.guidance_bands(cos, euclid, distance, done, edges=(0.0,))  # the 0.5 m sub-goal joins
+    assert every["agent_steps"] == 8 and every["off_90"] == pytest.approx(1 / 8)
+
+
 def test_guidance_step_reads_the_line_to_the_subgoal():
     """`guidance_step` on a stand-in batched state (1 env, 2 pursuers + evader): no compile needed."""
     import jax.numpy as jp
