@@ -132,18 +132,18 @@ def parse_overrides(items: list[str], flag: str = "--pgf") -> dict[str, Any]:
     return overrides
 
 
-def pgf_overrides(parser, items: list[str], fixed: dict[str, Any] | None = None) -> dict[str, Any]:
-    """--pgf KEY=VALUE pairs of a command line as `PGFConfig` overrides, checked by
+def pgf_overrides(parser, items: list[str], fixed: dict[str, Any] | None = None, flag: str = "--pgf") -> dict[str, Any]:
+    """`flag` KEY=VALUE pairs of a command line as `PGFConfig` overrides, checked by
     `pgf.make_pgf_config` (with the command's own `fixed` settings) before anything compiles: a bad
     key or value, or a key in `fixed`, is `parser.error` with the reason."""
     from pgf_mjx.pgf import make_pgf_config
 
     fixed = fixed or {}
-    overrides = parse_overrides(items)
+    overrides = parse_overrides(items, flag)
     for key in overrides.keys() & fixed.keys():
-        parser.error(f"--pgf {key}: this command always runs with {key}={fixed[key]!r}; drop it")
+        parser.error(f"{flag} {key}: this command always runs with {key}={fixed[key]!r}; drop it")
     try:
         make_pgf_config(**fixed, **overrides)
     except (TypeError, ValueError) as e:
-        parser.error(f"--pgf: {e}")
+        parser.error(f"{flag}: {e}")
     return overrides

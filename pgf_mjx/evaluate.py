@@ -5,6 +5,8 @@
     python -m pgf_mjx.evaluate --methods all mine --policy mine=runs/mine   # an extra row
     python -m pgf_mjx.evaluate --methods pgf_mappo pid --sizes 20 --layout-set dev   # choose: results/eval_dev
     python -m pgf_mjx.evaluate --methods pid pgf_mappo euclidean vanilla_mappo --checkpoints checkpoints/ft20 --out results/ft20   # the 20x20 fine-tunes
+    python -m pgf_mjx.evaluate --methods pgf_mappo swapped --policy swapped=checkpoints/pgf_mappo \
+        --switch swapped:guidance=euclidean --layout-set dev --out /tmp/swap   # a policy on another layer setting
 
 Frozen before any evaluation: the evader and the settings of curriculum stage 5 (R_fov 2.0 m,
 evader 1.3 m/s), T_max 512; the starts of `rule_eval.starts` (10x10: the fixed training map with
@@ -14,7 +16,8 @@ spawn configuration i mod 64; 15x15 / 20x20: evaluation layout i mod L, L = --la
 training (dev) seeds instead, for choosing between policies or settings; its tables (default
 --out results/eval_dev, every row tagged `layout_set`) are not Table I and `--merge` refuses them. Learned policies act deterministically (tanh of the Gaussian
 mean) on the PGF layer they were trained with (their policy.json), "w/o Angle Suppression" is the
-PGF-MAPPO policy with the 45 deg sector suppression switched off at evaluation (not retrained).
+PGF-MAPPO policy with the 45 deg sector suppression switched off at evaluation (not retrained);
+`--switch NAME:KEY=VALUE` sets another `PGFConfig` switch for one method of the call the same way.
 
 Policies are runtime data of one compiled rollout per (size, PGF switches): Vanilla MAPPO and
 MAPPO + RND share one, PGF-MAPPO another. Writes under --out: episodes.csv (one row per episode),
@@ -245,6 +248,20 @@ class Evaluator:
         }
 
 
+def parse_switches(parser, items: list[str]) -> dict[str, dict]:
+    """--switch NAME:KEY=VALUE items as {NAME: {KEY: value}}, each method's set checked by
+    `PGFConfig` (`config.pgf_overrides`); a malformed item is `parser.error`."""
+    from pgf_mjx import config
+
+    grouped: dict[str, list[str]] = {}
+    for item in items:
+        name, sep, kv = item.partition(":")
+        if not sep or not name or "=" not in kv:
+            parser.error(f"--switch takes NAME:KEY=VALUE (e.g. pgf_mappo:guidance=euclidean), got {item!r}")
+        grouped.setdefault(name, []).append(kv)
+    return {name: config.pgf_overrides(parser, kvs, flag=f"--switch {name}") for name, kvs in grouped.items()}
+
+
 def parse_policies(parser, items: list[str]) -> dict[str, str]:
     """--policy NAME=DIR pairs of a command line as {NAME: DIR}; a malformed pair is
     `parser.error`."""
@@ -271,15 +288,22 @@ def method_setup(name: str, checkpoints: str, policies: dict[str, str]):
 
 def evaluate(methods: list[str], sizes: list[int], episodes: int, layouts: int = 50, steps: int = 512,
              seed: int = 0, checkpoints: str = "checkpoints", policies: dict[str, str] | None = None,
-             on_row=None, layout_set: str = "eval") -> tuple[list[dict], list[dict]]:
+             on_row=None, layout_set: str = "eval", switches: dict[str, dict] | None = None) -> tuple[list[dict], list[dict]]:
     """(Table I rows, per-episode records) of `methods` x `sizes`; `on_row(row, records)` after each.
     `layout_set` "dev" draws the 15/20 m layouts from the training (dev) seeds: for choosing
-    between policies without touching the evaluation layouts."""
+    between policies without touching the evaluation layouts. `switches` {method: {key: value}}
+    sets PGF switches of a method over its own (as "w/o Angle Suppression" does)."""
     from pgf_mjx import rule_eval
 
-    policies = policies or {}
+    policies, switches = policies or {}, switches or {}
     methods = resolve(methods, policies)
-    setups = {m: method_setup(m, checkpoints, policies) for m in methods}
+    unused = sorted(set(switches) - set(methods))
+    if unused:
+        raise ValueError(f"switches for {unused}, which are not among the methods {methods}")
+    setups = {}
+    for m in methods:
+        own, policy = method_setup(m, checkpoints, policies)
+        setups[m] = ({**own, **switches.get(m, {})}, policy)
     rows, records = [], []
     for size in sizes:
         ev = Evaluator(size, episodes, layouts, steps, seed, layout_set)
@@ -499,6 +523,9 @@ def main(argv=None) -> None:
     p.add_argument("--policy", action="append", default=[], metavar="NAME=DIR",
                    help="use DIR as the policy of method (or checkpoint folder) NAME; another NAME adds a row "
                         "(list it in --methods) for the policy in DIR on the switches it was trained with")
+    p.add_argument("--switch", action="append", default=[], metavar="NAME:KEY=VALUE",
+                   help="set PGF switch KEY (a PGFConfig field) to VALUE for method NAME of this call, over the "
+                        "switches it was trained with (give --out)")
     p.add_argument("--out", default=None, help="default results/eval (results/eval_dev with --layout-set dev)")
     p.add_argument("--merge", nargs="+", default=None, metavar="SOURCE",
                    help="only merge earlier runs (folders, or rule_eval's pid_table.json) into one table under --out")
@@ -514,10 +541,12 @@ def main(argv=None) -> None:
         print((Path(args.paired) / "paired.md").read_text())
         return
     policies = parse_policies(p, args.policy)
+    switches = parse_switches(p, args.switch)
     if args.out is None and args.layout_set == "eval" and not args.merge:
         replaced = sorted(k for k in policies if k in METHODS)
-        if args.checkpoints != p.get_default("checkpoints") or replaced:
-            other = f"--checkpoints {args.checkpoints}" if not replaced else f"--policy {', '.join(replaced)}"
+        if args.checkpoints != p.get_default("checkpoints") or replaced or switches:
+            other = (f"--policy {', '.join(replaced)}" if replaced else "--switch" if switches
+                     else f"--checkpoints {args.checkpoints}")
             p.error(f"{other} swaps Table I's policies: give --out (the default, results/eval, is the committed Table I)")
     if args.out is None:  # a dev run never overwrites the committed Table I
         args.out = "results/eval" if args.layout_set == "eval" else "results/eval_dev"
@@ -530,6 +559,9 @@ def main(argv=None) -> None:
         methods = resolve(args.methods, policies)
     except ValueError as e:
         p.error(str(e))
+    unused = sorted(set(switches) - set(methods))
+    if unused:
+        p.error(f"--switch names {', '.join(unused)}, not among --methods {' '.join(methods)}")
     os.environ["XLA_FLAGS"] = (os.environ.get("XLA_FLAGS", "") + " --xla_cpu_enable_concurrency_optimized_scheduler=false").strip()
     import jax
 
@@ -547,7 +579,7 @@ def main(argv=None) -> None:
 
     t0 = time.perf_counter()
     evaluate(methods, args.sizes, args.episodes, args.layouts, args.steps, args.seed, args.checkpoints, policies, on_row,
-             args.layout_set)
+             args.layout_set, switches)
     total = time.perf_counter() - t0
     print(table_markdown(rows, f"{args.episodes} episodes per cell ({device})"))
     print(f"total {total:.1f} s; compile {sum(r['compile_s'] for r in rows):.1f} s; "

@@ -88,6 +88,44 @@ def test_evaluation_is_deterministic_and_shares_starts():
     assert evaluate.starts_digest(other.lay, other.pose, other.keys) != rows[0]["starts"]
 
 
+def test_switches_are_set_over_a_methods_own(monkeypatch):
+    """`switches` reach the rollout over the method's own (the policy's, then "w/o Angle
+    Suppression"'s); other methods keep theirs. The rollout is replaced: nothing compiles."""
+    seen = []
+
+    def run(self, switches, policy=None):
+        seen.append(dict(switches))
+        n = self.episodes
+        return {"captured": np.zeros(n, bool), "steps": np.full(n, self.steps), "collisions": np.zeros(n, int),
+                "layout": np.asarray(self.lay), "starts": self.starts, "compile_s": 0.0, "run_s": 1.0}
+
+    monkeypatch.setattr(evaluate.Evaluator, "run", run)
+    own = checkpoint.load_policy(ROOT / "checkpoints" / "pgf_mappo").pgf_switches
+    assert own["guidance"] == "astar" and own.get("suppression", True)
+    rows, _ = evaluate.evaluate(["pid", "pgf_mappo", "no_suppression", "swapped"], sizes=[10], episodes=2, layouts=1,
+                                steps=8, policies={"swapped": str(ROOT / "checkpoints" / "pgf_mappo")},
+                                switches={"swapped": {"guidance": "euclidean"}, "no_suppression": {"w_angle": 1.0}})
+    assert [r["method"] for r in rows] == ["pid", "pgf_mappo", "no_suppression", "swapped"]
+    assert seen == [{}, own, {**own, "suppression": False, "w_angle": 1.0}, {**own, "guidance": "euclidean"}]
+    assert [r["switches"] for r in rows] == seen  # the rows say which switches ran
+    with pytest.raises(ValueError, match="not among the methods"):
+        evaluate.evaluate(["pid"], sizes=[10], episodes=2, switches={"pgf_mappo": {"guidance": "euclidean"}})
+
+
+@pytest.mark.parametrize("argv, says", [
+    (["--switch", "pgf_mappo", "--out", "x"], "NAME:KEY=VALUE"),
+    (["--switch", "pgf_mappo:guidance", "--out", "x"], "NAME:KEY=VALUE"),
+    (["--switch", "pgf_mappo:no_such_key=1", "--out", "x"], "--switch pgf_mappo: "),
+    (["--switch", "pgf_mappo:guidance=euclidean"], "give --out"),
+    (["--methods", "pid", "--switch", "pgf_mappo:guidance=euclidean", "--out", "x"], "not among --methods"),
+])
+def test_bad_switch_is_a_clear_error(argv, says, monkeypatch, capsys):
+    monkeypatch.setattr(evaluate, "evaluate", lambda *a, **k: pytest.fail("evaluated despite a bad --switch"))
+    with pytest.raises(SystemExit):
+        evaluate.main(argv)
+    assert says in capsys.readouterr().err
+
+
 def test_dev_layout_set_gives_other_dense_layouts_than_evaluation(tmp_path, monkeypatch, capsys):
     """`--layout-set dev` (choosing between policies) draws the dense layouts from the training
     seeds: other spawns, and a rollout env (its own compile-cache entry) on other obstacles, with
