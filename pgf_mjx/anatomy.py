@@ -13,7 +13,8 @@ occluded), and the steps the evader perceives a pursuer (it flees then). `--guid
 adds how far the A* guidance is from what Euclidean guidance would give on the same steps: per
 HFSM mode, over agent-steps whose sub-goal is more than 1 m away, the share where the A* direction
 is more than 45 / 90 deg off the straight line to the sub-goal, and where the A* distance exceeds
-the straight-line one by more than 20% (a detour). The starts,
+the straight-line one by more than 20% (a detour); and the same fractions by the straight-line
+distance to the sub-goal (1-3, 3-6, 6+ m, every mode). The starts,
 headings and evader keys are `evaluate`'s for the same --size, --layouts, --episodes, --seed and
 --layout-set; choose on dev layouts, never on the evaluation ones.
 """

@@ -262,6 +262,13 @@ def parse_switches(parser, items: list[str]) -> dict[str, dict]:
     return {name: config.pgf_overrides(parser, kvs, flag=f"--switch {name}") for name, kvs in grouped.items()}
 
 
+def check_switches(switches: dict[str, dict], methods: list[str]) -> None:
+    """A ValueError when `switches` name a method that is not among `methods`."""
+    unused = sorted(set(switches) - set(methods))
+    if unused:
+        raise ValueError(f"--switch names {', '.join(unused)}, not among the methods {' '.join(methods)}")
+
+
 def parse_policies(parser, items: list[str]) -> dict[str, str]:
     """--policy NAME=DIR pairs of a command line as {NAME: DIR}; a malformed pair is
     `parser.error`."""
@@ -297,9 +304,7 @@ def evaluate(methods: list[str], sizes: list[int], episodes: int, layouts: int =
 
     policies, switches = policies or {}, switches or {}
     methods = resolve(methods, policies)
-    unused = sorted(set(switches) - set(methods))
-    if unused:
-        raise ValueError(f"switches for {unused}, which are not among the methods {methods}")
+    check_switches(switches, methods)
     setups = {}
     for m in methods:
         own, policy = method_setup(m, checkpoints, policies)
@@ -557,11 +562,9 @@ def main(argv=None) -> None:
         return
     try:
         methods = resolve(args.methods, policies)
+        check_switches(switches, methods)
     except ValueError as e:
         p.error(str(e))
-    unused = sorted(set(switches) - set(methods))
-    if unused:
-        p.error(f"--switch names {', '.join(unused)}, not among --methods {' '.join(methods)}")
     os.environ["XLA_FLAGS"] = (os.environ.get("XLA_FLAGS", "") + " --xla_cpu_enable_concurrency_optimized_scheduler=false").strip()
     import jax
 

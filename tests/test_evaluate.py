@@ -117,7 +117,7 @@ def test_switches_are_set_over_a_methods_own(monkeypatch):
     (["--switch", "pgf_mappo:guidance", "--out", "x"], "NAME:KEY=VALUE"),
     (["--switch", "pgf_mappo:no_such_key=1", "--out", "x"], "--switch pgf_mappo: "),
     (["--switch", "pgf_mappo:guidance=euclidean"], "give --out"),
-    (["--methods", "pid", "--switch", "pgf_mappo:guidance=euclidean", "--out", "x"], "not among --methods"),
+    (["--methods", "pid", "--switch", "pgf_mappo:guidance=euclidean", "--out", "x"], "not among the methods pid"),
 ])
 def test_bad_switch_is_a_clear_error(argv, says, monkeypatch, capsys):
     monkeypatch.setattr(evaluate, "evaluate", lambda *a, **k: pytest.fail("evaluated despite a bad --switch"))
