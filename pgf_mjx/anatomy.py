@@ -215,16 +215,15 @@ def main(argv=None) -> None:
         print("\n| HFSM mode | agent-steps (sub-goal > 1 m) | share | A* > 45 deg off the line | > 90 deg | A* distance > 1.2 x line | median ratio |")
         print("|---|---|---|---|---|---|---|")
         pct = lambda x: "-" if x is None else f"{x:.1%}"  # noqa: E731
+        cells = lambda r: f"{pct(r['off_45'])} | {pct(r['off_90'])} | {pct(r['detour_20'])} | {fmt(r['median_detour'])} |"  # noqa: E731
         for r in guide["modes"]:
-            print(f"| {r['mode']} | {r['agent_steps']} | {r['share']:.1%} | {pct(r['off_45'])} | {pct(r['off_90'])} "
-                  f"| {pct(r['detour_20'])} | {fmt(r['median_detour'])} |")
+            print(f"| {r['mode']} | {r['agent_steps']} | {r['share']:.1%} | {cells(r)}")
         print("\n| straight line to the sub-goal (m) | agent-steps | A* > 45 deg off the line | > 90 deg | A* distance > 1.2 x line | median ratio |")
         print("|---|---|---|---|---|---|")
         for r in guide["bands"]:
             lo, hi = r["band"]
             band = f"{lo:g}+" if hi is None else f"{lo:g}-{hi:g}"
-            print(f"| {band} | {r['agent_steps']} | {pct(r['off_45'])} | {pct(r['off_90'])} "
-                  f"| {pct(r['detour_20'])} | {fmt(r['median_detour'])} |")
+            print(f"| {band} | {r['agent_steps']} | {cells(r)}")
     if args.out:
         Path(args.out).parent.mkdir(parents=True, exist_ok=True)
         record = {"args": vars(args), "starts": starts, "summary": rows, "episodes": episodes}

@@ -70,16 +70,23 @@ def test_cli_bad_arguments_are_errors_before_anything_compiles(capsys):
         anatomy.main(["--method", "pgf_mappo", "--checkpoints", "no/such/folder"])
 
 
+def guidance_trace():
+    """(cos, euclid, distance, done) of 3 steps x 2 episodes x 2 pursuers: episode 1 ends on step 0
+    (its later steps never count); pursuer 1's sub-goal is 0.5 m away on step 1."""
+    cos = np.array([[[1.0, 0.5], [0.0, 0.0]], [[-0.2, 0.9], [0.0, 0.0]], [[0.6, 1.0], [-1.0, -1.0]]])
+    euclid = np.array([[[2.0, 3.0], [2.0, 2.0]], [[4.0, 0.5], [2.0, 2.0]], [[2.0, 2.0], [2.0, 2.0]]])
+    distance = np.array([[[2.0, 6.0], [9.0, 9.0]], [[4.4, 9.0], [9.0, 9.0]], [[3.0, 2.0], [9.0, 9.0]]])
+    done = np.array([[False, True], [False, True], [False, True]])
+    return cos, euclid, distance, done
+
+
 def test_guidance_summary_hand_made_trace():
     """3 steps x 2 episodes x 2 pursuers: episode 1 ends on step 0 (its later steps never count),
     sub-goals within 1 m never count; cosines / distances chosen so each fraction is known."""
     from pgf_mjx.hfsm import EXPLORATION as X, PURSUIT as P
 
-    cos = np.array([[[1.0, 0.5], [0.0, 0.0]], [[-0.2, 0.9], [0.0, 0.0]], [[0.6, 1.0], [-1.0, -1.0]]])
-    euclid = np.array([[[2.0, 3.0], [2.0, 2.0]], [[4.0, 0.5], [2.0, 2.0]], [[2.0, 2.0], [2.0, 2.0]]])
-    distance = np.array([[[2.0, 6.0], [9.0, 9.0]], [[4.4, 9.0], [9.0, 9.0]], [[3.0, 2.0], [9.0, 9.0]]])
+    cos, euclid, distance, done = guidance_trace()
     mode = np.array([[[X, X], [X, P]], [[X, X], [X, X]], [[P, X], [P, P]]])
-    done = np.array([[False, True], [False, True], [False, True]])
     rows = {r["mode"]: r for r in anatomy.guidance_summary(cos, euclid, distance, mode, done)}
     # counted: episode 0 all steps except pursuer 1 at step 1 (0.5 m), episode 1 step 0 only
     ex, pu = rows["exploration"], rows["pursuit"]
@@ -96,11 +103,8 @@ def test_guidance_summary_hand_made_trace():
 
 
 def test_guidance_bands_hand_made_trace():
-    """The trace of the test above by straight-line distance to the sub-goal, every mode."""
-    cos = np.array([[[1.0, 0.5], [0.0, 0.0]], [[-0.2, 0.9], [0.0, 0.0]], [[0.6, 1.0], [-1.0, -1.0]]])
-    euclid = np.array([[[2.0, 3.0], [2.0, 2.0]], [[4.0, 0.5], [2.0, 2.0]], [[2.0, 2.0], [2.0, 2.0]]])
-    distance = np.array([[[2.0, 6.0], [9.0, 9.0]], [[4.4, 9.0], [9.0, 9.0]], [[3.0, 2.0], [9.0, 9.0]]])
-    done = np.array([[False, True], [False, True], [False, True]])
+    """`guidance_trace` by straight-line distance to the sub-goal, every mode."""
+    cos, euclid, distance, done = guidance_trace()
     near, mid, far = anatomy.guidance_bands(cos, euclid, distance, done)
     assert [near["band"], mid["band"], far["band"]] == [[1.0, 3.0], [3.0, 6.0], [6.0, None]]
     # 1-3 m: cosines 1.0, 0.0, 0.0, 0.6, 1.0 and ratios 1.0, 4.5, 4.5, 1.5, 1.0
