@@ -152,19 +152,22 @@ def setup(method: str, checkpoints: str = "checkpoints", policies: dict[str, str
 
 
 def run(method: str, size: int, episodes: int, layouts: int = 50, steps: int = 512, seed: int = 0,
-        layout_set: str = "dev", checkpoints: str = "checkpoints", policies: dict[str, str] | None = None) -> tuple[list[dict], str]:
+        layout_set: str = "dev", checkpoints: str = "checkpoints", policies: dict[str, str] | None = None,
+        family: str = "dense") -> tuple[list[dict], str]:
     """(per-episode anatomy, hash of the starts as `evaluate` reports it) of one method."""
-    return run_setup(setup(method, checkpoints, policies), size, episodes, layouts, steps, seed, layout_set)[:2]
+    return run_setup(setup(method, checkpoints, policies), size, episodes, layouts, steps, seed, layout_set,
+                     family=family)[:2]
 
 
 def run_setup(method_setup: tuple, size: int, episodes: int, layouts: int = 50, steps: int = 512, seed: int = 0,
-              layout_set: str = "dev", guidance: bool = False) -> tuple[list[dict], str, list[dict] | None]:
+              layout_set: str = "dev", guidance: bool = False, family: str = "dense") -> tuple[list[dict], str, list[dict] | None]:
     """`run` of a method already set up (`setup`'s switches and policy), plus, with `guidance`,
     {"modes": `guidance_summary`, "bands": `guidance_bands`} of the same rollout (else None)."""
     from pgf_mjx import evaluate
 
     switches, policy = method_setup
-    ev = evaluate.Evaluator(size, episodes, layouts, steps, seed, layout_set)
+    evaluate.check_family(family, [size])
+    ev = evaluate.Evaluator(size, episodes, layouts, steps, seed, layout_set, family)
     record = (lambda pe, s: {**trace_step(pe, s), **guidance_step(pe, s)}) if guidance else trace_step
     last, trace = ev.trace(switches, policy, record)
     episodes_ = classify(last.env.terminated, trace["seen"], trace["evader_sees"], trace["distance"], trace["r_fov"], trace["done"])
@@ -186,6 +189,8 @@ def main(argv=None) -> None:
     p.add_argument("--steps", type=int, default=512, help="T_max")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--layout-set", default="dev", choices=["dev", "eval"])
+    p.add_argument("--family", default="dense", choices=list(evaluate.layout_families()),
+                   help="15/20 m layout family (pgf_mjx.layout.FAMILIES)")
     p.add_argument("--checkpoints", default="checkpoints")
     p.add_argument("--policy", action="append", default=[], metavar="NAME=DIR")
     p.add_argument("--guidance", action="store_true",
@@ -194,6 +199,7 @@ def main(argv=None) -> None:
     args = p.parse_args(argv)
     policies = evaluate.parse_policies(p, args.policy)
     try:
+        evaluate.check_family(args.family, [args.size])
         method_setup = setup(args.method, args.checkpoints, policies)
     except (ValueError, FileNotFoundError) as e:
         p.error(str(e))
@@ -201,9 +207,10 @@ def main(argv=None) -> None:
         p.error(f"--guidance compares A* with the straight line; {args.method} runs guidance "
                 f"{method_setup[0]['guidance']!r}: choose a method with A* guidance (pid, pgf_mappo, no_suppression)")
     episodes, starts, guide = run_setup(method_setup, args.size, args.episodes, args.layouts, args.steps, args.seed,
-                                        args.layout_set, guidance=args.guidance)
+                                        args.layout_set, guidance=args.guidance, family=args.family)
     rows = summary(episodes)
-    print(f"{args.method}, {args.size}x{args.size}, {args.episodes} episodes, {args.layout_set} layouts, seed {args.seed}, starts {starts}")
+    print(f"{args.method}, {args.size}x{args.size}, {args.episodes} episodes, {args.layout_set} layouts ({args.family}), "
+          f"seed {args.seed}, starts {starts}")
     print("| outcome | episodes | share | median closest distance (m) | median steps within R_fov "
           "| median steps the evader perceives a pursuer | median steps target seen |")
     print("|---|---|---|---|---|---|---|")

@@ -20,6 +20,7 @@ class EnvConfig:
     layout_set: str = "train"  # "train": the fixed 10x10 map; "eval": seeds EVAL_SEED_OFFSET+i; "dev": seeds layout_seed+i
     n_layouts: int = 1  # layouts in the bank (ignored for "train")
     layout_seed: int = 0  # first seed of a "dev" bank (a fine-tune can train on dev seeds a dev evaluation does not use)
+    layout_family: str = "dense"  # layout.FAMILIES of the 15/20 m banks: "dense" (Table I) or "boulders"
     max_obstacles: int | None = None  # obstacle slots; None: the most any layout of the bank has
     n_spawn_configs: int = 64  # precomputed valid spawn configurations per layout
     # team
@@ -73,7 +74,15 @@ class EnvConfig:
             )
         if self.n_layouts < 1:
             raise ValueError(f"n_layouts must be >= 1, got {self.n_layouts}")
-        from pgf_mjx.layout import check_dev_seeds
+        from pgf_mjx.layout import FAMILIES, check_dev_seeds
+
+        if self.layout_family not in FAMILIES:
+            raise ValueError(f"layout_family must be one of {', '.join(FAMILIES)}, got {self.layout_family!r}")
+        if self.layout_family != "dense" and self.layout_set == "train":
+            raise ValueError(
+                f"layout_family={self.layout_family!r} needs 15 or 20 m layouts (layout_set 'eval' or 'dev'); "
+                "the 10 m training map is one fixed layout"
+            )
 
         if self.layout_seed != 0 and self.layout_set != "dev":
             raise ValueError(

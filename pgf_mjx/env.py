@@ -78,8 +78,8 @@ def _make_layouts(cfg: EnvConfig) -> list[layout.Layout]:
     if cfg.layout_set == "train":
         return [layout.training_layout()]
     if cfg.layout_set == "eval":
-        return layout.eval_layouts(cfg.arena_size, cfg.n_layouts)
-    spec = layout.dense_spec(cfg.arena_size)
+        return layout.eval_layouts(cfg.arena_size, cfg.n_layouts, cfg.layout_family)
+    spec = layout.family_spec(cfg.arena_size, cfg.layout_family)
     return [layout.generate_layout(spec, cfg.layout_seed + i) for i in range(cfg.n_layouts)]
 
 

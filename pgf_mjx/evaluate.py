@@ -7,6 +7,7 @@
     python -m pgf_mjx.evaluate --methods pid pgf_mappo euclidean vanilla_mappo --checkpoints checkpoints/ft20 --out results/ft20   # the 20x20 fine-tunes
     python -m pgf_mjx.evaluate --methods pgf_mappo swapped --policy swapped=checkpoints/pgf_mappo \
         --switch swapped:guidance=euclidean --layout-set dev --out /tmp/swap   # a policy on another layer setting
+    python -m pgf_mjx.evaluate --methods pgf_mappo euclidean --sizes 20 15 --family boulders   # results/eval_boulders
 
 Frozen before any evaluation: the evader and the settings of curriculum stage 5 (R_fov 2.0 m,
 evader 1.3 m/s), T_max 512; the starts of `rule_eval.starts` (10x10: the fixed training map with
@@ -18,6 +19,8 @@ training (dev) seeds instead, for choosing between policies or settings; its tab
 mean) on the PGF layer they were trained with (their policy.json), "w/o Angle Suppression" is the
 PGF-MAPPO policy with the 45 deg sector suppression switched off at evaluation (not retrained);
 `--switch NAME:KEY=VALUE` sets another `PGFConfig` switch for one method of the call the same way.
+`--family boulders` evaluates on another 15/20 m layout family (`layout.FAMILIES`: fewer, larger
+obstacles, same seeds), not Table I: its tables go to results/eval_boulders and `--merge` refuses them.
 
 Policies are runtime data of one compiled rollout per (size, PGF switches): Vanilla MAPPO and
 MAPPO + RND share one, PGF-MAPPO another. Writes under --out: episodes.csv (one row per episode),
@@ -60,6 +63,20 @@ METHODS: dict[str, Method] = {  # Table I's rows, in the paper's order
     "no_suppression": Method("w/o Angle Suppression", "pgf_mappo", (("suppression", False),)),
     "pgf_mappo": Method("PGF-MAPPO (Ours)", "pgf_mappo"),
 }
+
+
+def layout_families() -> tuple[str, ...]:
+    """The layout families a 15/20 m run can use (`layout.FAMILIES`)."""
+    from pgf_mjx import layout
+
+    return tuple(layout.FAMILIES)
+
+
+def check_family(family: str, sizes: list[int]) -> None:
+    """A ValueError when a layout family other than dense is asked for the fixed 10 m map."""
+    if family != "dense" and 10 in sizes:
+        raise ValueError(f"the {family} family has 15 and 20 m layouts only (10x10 is the one fixed training map): "
+                         "drop 10 from --sizes")
 
 
 def resolve(names: list[str], extra=()) -> list[str]:
@@ -167,13 +184,14 @@ class Evaluator:
     """Runs methods on one size's starts, compiling one rollout per PGF switch setting (kept for
     the process: evaluations of the same shapes reuse it)."""
 
-    def __init__(self, size: int, episodes: int, layouts: int, steps: int, seed: int, layout_set: str = "eval"):
+    def __init__(self, size: int, episodes: int, layouts: int, steps: int, seed: int, layout_set: str = "eval",
+                 family: str = "dense"):
         import jax
 
         from pgf_mjx import rule_eval
 
         self.size, self.episodes, self.layouts, self.steps, self.seed = size, episodes, layouts, steps, seed
-        self.layout_set = layout_set
+        self.layout_set, self.family = layout_set, family
         self._envs: dict = {}  # sorted switches -> PGFEnv (host-built: layout bank, spawn tables)
         self.lay, self.pose = rule_eval.starts(self._env({}), episodes, seed)
         self.keys = jax.random.split(jax.random.PRNGKey(seed + 1), episodes)
@@ -189,7 +207,8 @@ class Evaluator:
 
         key = tuple(sorted(switches.items()))
         if key not in self._envs:
-            self._envs[key] = rule_eval.make_envs(self.size, self.layouts, switches, {"layout_set": self.layout_set})
+            overrides = {"layout_set": self.layout_set, "layout_family": self.family}
+            self._envs[key] = rule_eval.make_envs(self.size, self.layouts, switches, overrides)
         return self._envs[key]
 
     def _rollout(self, pe, nets, record=None):
@@ -208,7 +227,7 @@ class Evaluator:
         return policy_weights(policy)
 
     def _fn(self, switches: dict, nets):
-        key = (self.size, self.layouts, self.layout_set, self.episodes, self.steps, tuple(sorted(switches.items())),
+        key = (self.size, self.layouts, self.layout_set, self.family, self.episodes, self.steps, tuple(sorted(switches.items())),
                None if nets is None else (nets.obs_size, repr(nets.module)))
         if key not in _COMPILED:
             pe = self._env(switches)
@@ -295,27 +314,31 @@ def method_setup(name: str, checkpoints: str, policies: dict[str, str]):
 
 def evaluate(methods: list[str], sizes: list[int], episodes: int, layouts: int = 50, steps: int = 512,
              seed: int = 0, checkpoints: str = "checkpoints", policies: dict[str, str] | None = None,
-             on_row=None, layout_set: str = "eval", switches: dict[str, dict] | None = None) -> tuple[list[dict], list[dict]]:
+             on_row=None, layout_set: str = "eval", switches: dict[str, dict] | None = None,
+             family: str = "dense") -> tuple[list[dict], list[dict]]:
     """(Table I rows, per-episode records) of `methods` x `sizes`; `on_row(row, records)` after each.
     `layout_set` "dev" draws the 15/20 m layouts from the training (dev) seeds: for choosing
     between policies without touching the evaluation layouts. `switches` {method: {key: value}}
-    sets PGF switches of a method over its own (as "w/o Angle Suppression" does)."""
+    sets PGF switches of a method over its own (as "w/o Angle Suppression" does). `family` is the
+    15/20 m layout family (`layout.FAMILIES`; Table I is "dense")."""
     from pgf_mjx import rule_eval
 
     policies, switches = policies or {}, switches or {}
     methods = resolve(methods, policies)
     check_switches(switches, methods)
+    check_family(family, sizes)
     setups = {}
     for m in methods:
         own, policy = method_setup(m, checkpoints, policies)
         setups[m] = ({**own, **switches.get(m, {})}, policy)
     rows, records = [], []
     for size in sizes:
-        ev = Evaluator(size, episodes, layouts, steps, seed, layout_set)
+        ev = Evaluator(size, episodes, layouts, steps, seed, layout_set, family)
         for m in methods:
             switches, policy = setups[m]
             res = ev.run(switches, policy)
             row = {"method": m, "label": METHODS[m].label if m in METHODS else m, "size": size, "layout_set": layout_set,
+                   "layout_family": family,
                    **rule_eval.summarise(res["captured"], res["steps"], res["collisions"]),
                    "paper_sr": PAPER.get(m, {}).get(size, (None, None))[0],
                    "paper_steps": PAPER.get(m, {}).get(size, (None, None))[1],
@@ -357,6 +380,13 @@ def write_timing(path: Path, rows: list[dict]) -> None:
 _LAYOUT_WORDS = {"eval": "evaluation layouts", "dev": "DEV (training-seed) layouts, not Table I,"}
 
 
+def layout_words(args: dict) -> str:
+    """How a run's header names its layouts (set and family)."""
+    family = args.get("family", "dense")
+    words = _LAYOUT_WORDS[args.get("layout_set", "eval")]
+    return words if family == "dense" else f"{family.upper()} ({family} family, not Table I) {words}"
+
+
 def write(out: Path, meta: dict, rows: list[dict], records: list[dict]) -> None:
     out.mkdir(parents=True, exist_ok=True)
     with open(out / "episodes.csv", "w", newline="") as f:
@@ -366,8 +396,8 @@ def write(out: Path, meta: dict, rows: list[dict], records: list[dict]) -> None:
     write_timing(out / "timing.csv", [{**r, "device": meta["device"]} for r in rows])
     (out / "table1.json").write_text(json.dumps({**meta, "rows": rows}, indent=1))
     header = (f"{meta['args']['episodes']} episodes per method and size, stage-5 settings (R_fov 2.0 m, evader 1.3 m/s), "
-              f"T_max {meta['args']['steps']}, {meta['args']['layouts']} {_LAYOUT_WORDS[meta['args'].get('layout_set', 'eval')]} "
-              f"per dense size ({meta['device']}).")
+              f"T_max {meta['args']['steps']}, {meta['args']['layouts']} {layout_words(meta['args'])} "
+              f"per 15/20 m size ({meta['device']}).")
     (out / "table1.md").write_text(table_markdown(rows, header))
 
 
@@ -385,6 +415,9 @@ def merge(sources: list[str], out: Path) -> list[dict]:
         if data.get("args", {}).get("layout_set", "eval") != "eval":
             raise ValueError(f"{table} was run on --layout-set {data['args']['layout_set']} layouts: only "
                              "evaluation-layout runs merge into Table I")
+        if data.get("args", {}).get("family", "dense") != "dense":
+            raise ValueError(f"{table} was run on the {data['args']['family']} layout family: only dense-family runs "
+                             "merge into Table I")
         devices.append(data["device"])
         for r in data["rows"]:
             if r["method"] == "PID (Rule)":  # a rule_eval table: same starts (rule_eval.starts), PID only
@@ -524,6 +557,9 @@ def main(argv=None) -> None:
     p.add_argument("--layout-set", default="eval", choices=["eval", "dev"],
                    help="dev: 15/20 m layouts from the training (dev) seeds, for choosing between policies "
                         "without touching the evaluation layouts (not Table I)")
+    p.add_argument("--family", default="dense", choices=list(layout_families()),
+                   help="15/20 m layout family (pgf_mjx.layout.FAMILIES); Table I is dense, another family is not "
+                        "Table I (default --out results/eval_FAMILY)")
     p.add_argument("--checkpoints", default="checkpoints", help="folder holding one policy folder per learned method")
     p.add_argument("--policy", action="append", default=[], metavar="NAME=DIR",
                    help="use DIR as the policy of method (or checkpoint folder) NAME; another NAME adds a row "
@@ -531,7 +567,8 @@ def main(argv=None) -> None:
     p.add_argument("--switch", action="append", default=[], metavar="NAME:KEY=VALUE",
                    help="set PGF switch KEY (a PGFConfig field) to VALUE for method NAME of this call, over the "
                         "switches it was trained with (give --out)")
-    p.add_argument("--out", default=None, help="default results/eval (results/eval_dev with --layout-set dev)")
+    p.add_argument("--out", default=None, help="default results/eval (results/eval_dev with --layout-set dev, "
+                   "results/eval[_dev]_FAMILY with another --family)")
     p.add_argument("--merge", nargs="+", default=None, metavar="SOURCE",
                    help="only merge earlier runs (folders, or rule_eval's pid_table.json) into one table under --out")
     p.add_argument("--paired", default=None, metavar="FOLDER",
@@ -547,14 +584,15 @@ def main(argv=None) -> None:
         return
     policies = parse_policies(p, args.policy)
     switches = parse_switches(p, args.switch)
-    if args.out is None and args.layout_set == "eval" and not args.merge:
+    if args.out is None and args.layout_set == "eval" and args.family == "dense" and not args.merge:
         replaced = sorted(k for k in policies if k in METHODS)
         if args.checkpoints != p.get_default("checkpoints") or replaced or switches:
             other = (f"--policy {', '.join(replaced)}" if replaced else "--switch" if switches
                      else f"--checkpoints {args.checkpoints}")
             p.error(f"{other} swaps Table I's policies: give --out (the default, results/eval, is the committed Table I)")
-    if args.out is None:  # a dev run never overwrites the committed Table I
-        args.out = "results/eval" if args.layout_set == "eval" else "results/eval_dev"
+    if args.out is None:  # a dev run, or another family, never overwrites the committed Table I
+        args.out = ("results/eval" + ("" if args.layout_set == "eval" else "_dev")
+                    + ("" if args.family == "dense" else f"_{args.family}"))
     if args.merge:
         rows = merge(args.merge, Path(args.out))
         print((Path(args.out) / "table1.md").read_text())
@@ -563,6 +601,7 @@ def main(argv=None) -> None:
     try:
         methods = resolve(args.methods, policies)
         check_switches(switches, methods)
+        check_family(args.family, args.sizes)
     except ValueError as e:
         p.error(str(e))
     os.environ["XLA_FLAGS"] = (os.environ.get("XLA_FLAGS", "") + " --xla_cpu_enable_concurrency_optimized_scheduler=false").strip()
@@ -582,7 +621,7 @@ def main(argv=None) -> None:
 
     t0 = time.perf_counter()
     evaluate(methods, args.sizes, args.episodes, args.layouts, args.steps, args.seed, args.checkpoints, policies, on_row,
-             args.layout_set, switches)
+             args.layout_set, switches, args.family)
     total = time.perf_counter() - t0
     print(table_markdown(rows, f"{args.episodes} episodes per cell ({device})"))
     print(f"total {total:.1f} s; compile {sum(r['compile_s'] for r in rows):.1f} s; "

@@ -10,6 +10,12 @@ code must only use seeds below `EVAL_SEED_OFFSET`, so evaluation layouts are nev
 "Dense" (`DENSE_15`, `DENSE_20`) is the project's choice, the paper gives no numbers: 20 obstacles on
 15 x 15 m and 36 on 20 x 20 m, radii uniform in [0.3, 0.8] m, a free gap of at least 0.6 m between
 any two obstacles and between any obstacle and a wall, free space connected for a 0.25 m robot.
+Dense is the family of Table I and of every training run.
+
+"Boulders" (`BOULDERS_15`, `BOULDERS_20`, a second family, not Table I): fewer, larger obstacles,
+8 on 15 x 15 m and 14 on 20 x 20 m, radii uniform in [1.0, 2.0] m, the same gap rule; about a
+quarter of the floor (26% expected) against dense's 9%. Behind a boulder the straight line to a goal stays blocked for metres,
+so it separates A* guidance from straight-line guidance more often than the dense maps do.
 """
 
 from __future__ import annotations
@@ -85,16 +91,29 @@ class LayoutSpec:
 
 DENSE_15 = LayoutSpec(15.0, 20)
 DENSE_20 = LayoutSpec(20.0, 36)
-_DENSE = {15.0: DENSE_15, 20.0: DENSE_20}
+BOULDERS_15 = LayoutSpec(15.0, 8, radius_range=(1.0, 2.0))
+BOULDERS_20 = LayoutSpec(20.0, 14, radius_range=(1.0, 2.0))
+FAMILIES: dict[str, dict[float, LayoutSpec]] = {
+    "dense": {15.0: DENSE_15, 20.0: DENSE_20},
+    "boulders": {15.0: BOULDERS_15, 20.0: BOULDERS_20},
+}
+
+
+def family_spec(arena_size: float, family: str = "dense") -> LayoutSpec:
+    """The layout spec of a family ("dense" or "boulders") for an arena size (15 or 20 m)."""
+    specs = FAMILIES.get(family)
+    if specs is None:
+        raise ValueError(f"unknown layout family {family!r}; families: {', '.join(FAMILIES)}")
+    spec = specs.get(float(arena_size))
+    if spec is None:
+        sizes = ", ".join(f"{s:g}" for s in specs)
+        raise ValueError(f"no {family} layout spec for arena_size={arena_size}; supported sizes: {sizes}")
+    return spec
 
 
 def dense_spec(arena_size: float) -> LayoutSpec:
     """The project's dense evaluation spec for an arena size (15 or 20 m)."""
-    spec = _DENSE.get(float(arena_size))
-    if spec is None:
-        sizes = ", ".join(f"{s:g}" for s in _DENSE)
-        raise ValueError(f"no dense layout spec for arena_size={arena_size}; supported sizes: {sizes}")
-    return spec
+    return family_spec(arena_size, "dense")
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -556,7 +575,7 @@ def make_bank(
     )
 
 
-def eval_layouts(arena_size: float, n: int) -> list[Layout]:
-    """The first n evaluation layouts of a size: dense spec, seeds EVAL_SEED_OFFSET + i."""
-    spec = dense_spec(arena_size)
+def eval_layouts(arena_size: float, n: int, family: str = "dense") -> list[Layout]:
+    """The first n evaluation layouts of a size and family: seeds EVAL_SEED_OFFSET + i."""
+    spec = family_spec(arena_size, family)
     return [generate_layout(spec, EVAL_SEED_OFFSET + i) for i in range(n)]

@@ -151,3 +151,7 @@ def test_bad_input_fails_clearly(train_env):
         wrappers.VmapWrapper(train_env.env).reset(jax.random.PRNGKey(0))
     with pytest.raises(ValueError, match="supported"):
         PursuitEnv(make_config(arena_size=12.0, layout_set="eval"))
+    with pytest.raises(ValueError, match="layout_family must be one of dense, boulders"):
+        make_config(arena_size=20.0, layout_set="eval", layout_family="maze")
+    with pytest.raises(ValueError, match="the 10 m training map is one fixed layout"):
+        make_config(layout_family="boulders")

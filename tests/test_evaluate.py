@@ -155,6 +155,43 @@ def test_dev_layout_set_gives_other_dense_layouts_than_evaluation(tmp_path, monk
         evaluate.merge([str(tmp_path)], tmp_path / "out")
 
 
+def test_boulders_family_runs_on_its_own_layouts_and_never_lands_in_table_one(tmp_path, monkeypatch, capsys):
+    """`--family boulders`: the same seeds and headings on other (fewer, larger) obstacles, in an env
+    of its own; no 10 m layouts; its tables go to results/eval_boulders, say so, and never merge."""
+    import json
+
+    from pgf_mjx import rule_eval
+
+    dense, boulders = (evaluate.Evaluator(15, 4, 2, 24, seed=0, family=f) for f in ("dense", "boulders"))
+    assert dense.starts != boulders.starts
+    np.testing.assert_array_equal(np.asarray(dense.pose[..., 2]), np.asarray(boulders.pose[..., 2]))
+    bank = boulders._fn({}, None)[0].env.bank
+    assert boulders._fn({}, None)[0] is not dense._fn({}, None)[0]
+    assert bank.n_obstacles.tolist() == [8, 8] and bank.radii[:, :8].min() >= 1.0
+    with pytest.raises(ValueError, match="drop 10 from --sizes"):
+        evaluate.evaluate(["pid"], sizes=[15, 10], episodes=2, family="boulders")
+
+    calls = []
+
+    def ran(methods, sizes, episodes, layouts, steps, seed, checkpoints, policies, on_row, layout_set, switches, family):
+        calls.append(family)
+        on_row({"method": "pid", "label": "PID (Rule)", "size": 15, **rule_eval.summarise([True, False], [10, 512], [0, 1]),
+                "paper_sr": None, "paper_steps": None, "compile_s": 1.0, "run_s": 2.0, "env_steps_per_s": 100.0}, [])
+        return [], []
+
+    monkeypatch.setattr(evaluate, "evaluate", ran)
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(SystemExit):
+        evaluate.main(["--methods", "pid", "--family", "boulders"])  # default sizes hold 10
+    assert "drop 10 from --sizes" in capsys.readouterr().err and not calls
+    evaluate.main(["--methods", "pid", "--sizes", "15", "--family", "boulders", "--episodes", "2"])
+    out = tmp_path / "results" / "eval_boulders"
+    assert calls == ["boulders"] and json.loads((out / "table1.json").read_text())["args"]["family"] == "boulders"
+    assert "BOULDERS (boulders family, not Table I) evaluation layouts" in (out / "table1.md").read_text()
+    with pytest.raises(ValueError, match="only dense-family runs merge"):
+        evaluate.merge([str(out)], tmp_path / "merged")
+
+
 def test_merge_orders_rows_keeps_sources_and_refuses_duplicates(tmp_path):
     import json
 

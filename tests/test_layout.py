@@ -90,7 +90,8 @@ def _check_spawns(layout: lay.Layout, spawns: np.ndarray, n_pursuers: int, clear
             assert np.hypot(*(p - config[-1])) >= min_evader_distance
 
 
-@pytest.fixture(scope="module", params=[lay.DENSE_15, lay.DENSE_20], ids=["dense15", "dense20"])
+@pytest.fixture(scope="module", params=[lay.DENSE_15, lay.DENSE_20, lay.BOULDERS_15, lay.BOULDERS_20],
+                ids=["dense15", "dense20", "boulders15", "boulders20"])
 def dense_layouts(request) -> tuple[lay.LayoutSpec, list[lay.Layout]]:
     spec = request.param
     return spec, [lay.generate_layout(spec, seed) for seed in range(N_SEEDS)]
@@ -122,8 +123,10 @@ def test_dense_layouts_use_the_range(dense_layouts):
     spec, layouts = dense_layouts
     radii = np.concatenate([la.radii for la in layouts])
     centers = np.concatenate([la.centers for la in layouts])
-    assert radii.max() > 0.75 and radii.min() < 0.35
-    assert abs(radii.mean() - 0.55) < 0.02
+    r_min, r_max = spec.radius_range
+    span = r_max - r_min  # dense: max > 0.75, min < 0.35, mean within 0.02 of 0.55
+    assert radii.max() > r_max - 0.1 * span and radii.min() < r_min + 0.1 * span
+    assert abs(radii.mean() - (r_min + r_max) / 2) < 0.04 * span
     assert abs(centers.mean() - spec.arena_size / 2) < 0.2
 
 
@@ -257,6 +260,25 @@ def test_packing_bound_is_not_too_strict():
 def test_dense_spec():
     assert lay.dense_spec(15) is lay.DENSE_15 and lay.dense_spec(20.0) is lay.DENSE_20
     assert (lay.DENSE_15.n_obstacles, lay.DENSE_20.n_obstacles) == (20, 36)
+
+
+def test_family_spec_and_boulder_eval_layouts():
+    assert lay.family_spec(15) is lay.DENSE_15 and lay.family_spec(20, "boulders") is lay.BOULDERS_20
+    assert (lay.BOULDERS_15.n_obstacles, lay.BOULDERS_20.n_obstacles) == (8, 14)
+    assert lay.BOULDERS_20.radius_range == (1.0, 2.0) and lay.BOULDERS_20.min_gap == lay.DENSE_20.min_gap
+    with pytest.raises(ValueError, match="families: dense, boulders"):
+        lay.family_spec(15, "maze")
+    with pytest.raises(ValueError, match="no boulders layout spec for arena_size=10"):
+        lay.family_spec(10, "boulders")
+    # same seeds, other obstacles: the family is part of what an evaluation layout is
+    boulders, dense = lay.eval_layouts(20.0, 2, "boulders"), lay.eval_layouts(20.0, 2)
+    assert [la.seed for la in boulders] == [la.seed for la in dense] == [lay.EVAL_SEED_OFFSET + i for i in range(2)]
+    ref = lay.generate_layout(lay.BOULDERS_20, lay.EVAL_SEED_OFFSET + 1)
+    np.testing.assert_array_equal(boulders[1].centers, ref.centers)
+    assert boulders[0].n_obstacles == 14 and dense[0].n_obstacles == 36
+    # about a quarter of the floor (expected 26%) against dense's 9%
+    cover = lambda las: np.mean([np.pi * np.sum(la.radii ** 2) / la.arena_size ** 2 for la in las])  # noqa: E731
+    assert 0.18 < cover(boulders) < 0.34 and 0.06 < cover(dense) < 0.12
 
 
 def test_make_bank_padding_and_round_trip():
