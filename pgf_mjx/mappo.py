@@ -66,6 +66,7 @@ class TrainConfig:
     train_arena: int = 10
     train_layouts: int = 64
     train_layout_seed: int = 0
+    train_layout_family: str = "dense"  # layout.FAMILIES of a 15/20 m training bank ("dense" or "boulders")
     # a policy folder (policy.json + policy.msgpack, e.g. checkpoints/pgf_mappo) to start from
     # instead of random weights: its parameters and observation normaliser (fine-tuning, e.g. onto
     # train_arena=20 with first_stage=4). Network size and PGF switches must match the run's
@@ -125,9 +126,14 @@ class TrainConfig:
             raise ValueError(f"train_layouts must be >= 1, got {self.train_layouts}")
         if self.train_layout_seed != 0 and self.train_arena == 10:
             raise ValueError(f"train_layout_seed={self.train_layout_seed} needs train_arena=15 or 20 (10 is the one fixed map)")
-        from pgf_mjx.layout import check_dev_seeds
+        from pgf_mjx.layout import FAMILIES, check_dev_seeds
 
         check_dev_seeds(self.train_layout_seed, self.train_layouts, "train_layout_seed")
+        if self.train_layout_family not in FAMILIES:
+            raise ValueError(f"train_layout_family must be one of {', '.join(FAMILIES)}, got {self.train_layout_family!r}")
+        if self.train_layout_family != "dense" and self.train_arena == 10:
+            raise ValueError(f"train_layout_family={self.train_layout_family!r} needs train_arena=15 or 20 "
+                             "(10 is the one fixed map)")
         if len(self.stage_steps) != curriculum.N_STAGES:
             raise ValueError(f"stage_steps needs {curriculum.N_STAGES} budgets (one per stage), got {self.stage_steps}")
         if not 0 <= self.first_stage < curriculum.N_STAGES:
@@ -240,7 +246,7 @@ def make_train_config(preset: str = "default", overrides: dict[str, Any] | None 
 
 def make_env(cfg: TrainConfig):
     """The training env of `cfg`: the PGF layer on the fixed 10x10 map (or, with `train_arena` 15
-    or 20, on `train_layouts` dense dev layouts of that size), auto-resetting."""
+    or 20, on `train_layouts` dev layouts of that size and `train_layout_family`), auto-resetting."""
     if cfg.env == "fast":
         from pgf_mjx.fast_env import FastEnv
 
@@ -252,7 +258,8 @@ def make_env(cfg: TrainConfig):
     pgf_cfg = make_pgf_config(
         auto_reset=True, **cfg.pgf_switches, reward=dataclasses.replace(make_pgf_config().reward, gamma=cfg.discount),
     )
-    env_cfg = arena_config(cfg.train_arena, cfg.train_layouts, layout_set="dev", layout_seed=cfg.train_layout_seed)
+    env_cfg = arena_config(cfg.train_arena, cfg.train_layouts, layout_set="dev", layout_seed=cfg.train_layout_seed,
+                           layout_family=cfg.train_layout_family)
     return PGFEnv(PursuitEnv(env_cfg), pgf_cfg)
 
 

@@ -175,6 +175,15 @@ def test_dense_training_arena_uses_dev_layouts_only():
     # a fine-tune's bank away from the dev seeds 0..49 that `evaluate --layout-set dev` uses
     pe = mappo.make_env(mappo.make_train_config("default", train_arena=15, train_layouts=2, train_layout_seed=1000))
     assert tuple(pe.env.bank.seeds) == (1000, 1001)
+    # the same seeds in the boulders family: other, larger obstacles
+    boulders = mappo.make_env(mappo.make_train_config("default", train_arena=15, train_layouts=2, train_layout_seed=1000,
+                                                      train_layout_family="boulders"))
+    assert tuple(boulders.env.bank.seeds) == (1000, 1001) and boulders.env.bank.n_obstacles.tolist() == [8, 8]
+    assert boulders.env.bank.radii[:, :8].min() >= 1.0 and pe.env.bank.n_obstacles.tolist() == [20, 20]
+    with pytest.raises(ValueError, match="needs train_arena=15 or 20"):
+        mappo.make_train_config("default", train_layout_family="boulders")
+    with pytest.raises(ValueError, match="train_layout_family must be one of dense, boulders"):
+        mappo.make_train_config("default", train_arena=20, train_layout_family="maze")
     with pytest.raises(ValueError, match="needs train_arena=15 or 20"):
         mappo.make_train_config("default", train_layout_seed=5)
     with pytest.raises(ValueError, match="stay below the evaluation seeds"):  # caught with the config, before a run starts
