@@ -2,6 +2,7 @@
 
     python -m pgf_mjx.demo                       # 16 episodes on the 10x10 training map
     python -m pgf_mjx.demo --arena 20 --episodes 32 --write-xml arena20.xml
+    python -m pgf_mjx.demo --arena 20 --family boulders --write-xml boulders20.xml   # open it in MuJoCo's viewer
 
 Coverage here is the fraction of free 0.5 m cells whose centre came within R_fov of a pursuer at
 some step (occlusion ignored); the belief-map coverage of the guidance layer is stricter.
@@ -17,6 +18,8 @@ import time
 def main(argv=None) -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--arena", type=int, default=10, choices=[10, 15, 20])
+    p.add_argument("--family", default="dense", choices=["dense", "boulders"],
+                   help="layout family of the 15/20 m evaluation layouts (pgf_mjx.layout.FAMILIES)")
     p.add_argument("--episodes", type=int, default=16)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--r-fov", type=float, default=2.0)
@@ -33,7 +36,9 @@ def main(argv=None) -> None:
     from pgf_mjx.config import arena_config
     from pgf_mjx.env import EnvParams, PursuitEnv
 
-    cfg = arena_config(args.arena, n_layouts=args.episodes)
+    if args.arena == 10 and args.family != "dense":
+        raise SystemExit(f"demo: --arena 10 is the fixed training map: --family {args.family} needs --arena 15 or 20")
+    cfg = arena_config(args.arena, n_layouts=args.episodes, **({} if args.arena == 10 else {"layout_family": args.family}))
     env = PursuitEnv(cfg)
     if args.write_xml:
         print(f"wrote {arena.write_xml(env.bank.layout(0), args.write_xml, cfg.n_pursuers)}")

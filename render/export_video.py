@@ -29,6 +29,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="scripted controller when no checkpoint is given (pid needs the guidance layer)")
     p.add_argument("--size", type=int, default=20, choices=[10, 15, 20], help="arena side, metres")
     p.add_argument("--layout", type=int, default=0, help="evaluation layout index (15/20 m arenas)")
+    p.add_argument("--family", default="dense", choices=["dense", "boulders"],
+                   help="layout family of the 15/20 m evaluation layouts (pgf_mjx.layout.FAMILIES)")
     p.add_argument("--seed", type=int, default=0, help="episode seed (spawn, headings, evader noise)")
     p.add_argument("--steps", type=int, default=512, help="control steps at most (stops at capture)")
     p.add_argument("--episodes", type=int, default=1,
@@ -63,6 +65,8 @@ def check_args(args: argparse.Namespace) -> None:
         raise ValueError("--episodes > 1 writes a grid video of the top camera: use an .mp4 --out and --camera top")
     if args.size == 10 and args.layout != 0:
         raise ValueError("--size 10 is the fixed training map: --layout must be 0")
+    if args.size == 10 and args.family != "dense":
+        raise ValueError(f"--size 10 is the fixed training map: --family {args.family} needs --size 15 or 20")
     if args.layout < 0:
         raise ValueError(f"--layout must be >= 0, got {args.layout}")
     if args.compare is not None and suffix != ".png":
@@ -91,7 +95,7 @@ def main(argv: list[str] | None = None) -> None:
     from pgf_mjx.config import arena_config
     from pgf_mjx.env import PursuitEnv
 
-    layouts = None if args.size == 10 else [layout.eval_layouts(float(args.size), args.layout + 1)[args.layout]]
+    layouts = None if args.size == 10 else [layout.eval_layouts(float(args.size), args.layout + 1, args.family)[args.layout]]
     env = PursuitEnv(arena_config(args.size, n_layouts=1), layouts=layouts)
     try:
         rollout_env, policy = render.make_policy(env, args.controller, args.checkpoint)

@@ -24,12 +24,16 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--controller", default="pid", choices=["search", "pid"])
     p.add_argument("--size", type=int, default=20, choices=[10, 15, 20], help="arena side, metres")
     p.add_argument("--layout", type=int, default=0, help="evaluation layout index (15/20 m arenas)")
+    p.add_argument("--family", default="dense", choices=["dense", "boulders"],
+                   help="layout family of the 15/20 m evaluation layouts (pgf_mjx.layout.FAMILIES)")
     p.add_argument("--seed", type=int, default=0, help="episode seed (spawn, headings, evader noise)")
     p.add_argument("--steps", type=int, default=512, help="control steps at most (stops at capture)")
     p.add_argument("--out-dir", default="figures", help="folder for the PNGs")
     args = p.parse_args(argv)
     if args.size == 10 and args.layout != 0:
         raise SystemExit("figures: --size 10 is the fixed training map: --layout must be 0")
+    if args.size == 10 and args.family != "dense":
+        raise SystemExit(f"figures: --size 10 is the fixed training map: --family {args.family} needs --size 15 or 20")
     if args.layout < 0:
         raise SystemExit(f"figures: --layout must be >= 0, got {args.layout}")
     os.environ.setdefault("XLA_FLAGS", "--xla_cpu_enable_concurrency_optimized_scheduler=false")
@@ -40,7 +44,7 @@ def main(argv: list[str] | None = None) -> None:
     from pgf_mjx.config import arena_config
     from pgf_mjx.env import PursuitEnv
 
-    layouts = None if args.size == 10 else [layout.eval_layouts(float(args.size), args.layout + 1)[args.layout]]
+    layouts = None if args.size == 10 else [layout.eval_layouts(float(args.size), args.layout + 1, args.family)[args.layout]]
     env = PursuitEnv(arena_config(args.size, n_layouts=1), layouts=layouts)
     try:
         rollout_env, policy = render.make_policy(env, args.controller, args.checkpoint)

@@ -39,10 +39,11 @@ def test_robots_have_distinct_colours():
 
 
 def _arena_layouts():
-    return [layout.training_layout(), *layout.eval_layouts(15.0, 2), *layout.eval_layouts(20.0, 2)]
+    return [layout.training_layout(), *layout.eval_layouts(15.0, 2), *layout.eval_layouts(20.0, 2),
+            *layout.eval_layouts(15.0, 1, "boulders"), *layout.eval_layouts(20.0, 1, "boulders")]
 
 
-@pytest.mark.parametrize("lay", _arena_layouts(), ids=lambda l: f"{l.arena_size:g}m-{l.seed}")
+@pytest.mark.parametrize("lay", _arena_layouts(), ids=lambda l: f"{l.arena_size:g}m-{l.seed}-{l.n_obstacles}")
 def test_generated_arena_compiles_and_places_obstacles(lay):
     spec = arena.build_spec(lay.arena_size, 3, lay.n_obstacles, lay)
     model = spec.compile()

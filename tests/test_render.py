@@ -336,6 +336,8 @@ def test_cli_frame_and_errors(backend, tmp_path):
         cli.main(["--out", str(tmp_path / "x.gif")])
     with pytest.raises(SystemExit, match="layout must be 0"):
         cli.main(["--size", "10", "--layout", "2"])
+    with pytest.raises(SystemExit, match="--family boulders needs --size 15 or 20"):
+        cli.main(["--size", "10", "--family", "boulders"])
     with pytest.raises(SystemExit, match="grid video"):
         cli.main(["--episodes", "4", "--camera", "chase"])
     with pytest.raises(SystemExit, match="no policy in"):
