@@ -332,6 +332,7 @@ def evaluate(methods: list[str], sizes: list[int], episodes: int, layouts: int =
         own, policy = method_setup(m, checkpoints, policies)
         setups[m] = ({**own, **switches.get(m, {})}, policy)
     rows, records = [], []
+    paper = PAPER if family == "dense" else {}  # the paper's maps are dense; another family has no reference
     for size in sizes:
         ev = Evaluator(size, episodes, layouts, steps, seed, layout_set, family)
         for m in methods:
@@ -340,8 +341,8 @@ def evaluate(methods: list[str], sizes: list[int], episodes: int, layouts: int =
             row = {"method": m, "label": METHODS[m].label if m in METHODS else m, "size": size, "layout_set": layout_set,
                    "layout_family": family,
                    **rule_eval.summarise(res["captured"], res["steps"], res["collisions"]),
-                   "paper_sr": PAPER.get(m, {}).get(size, (None, None))[0],
-                   "paper_steps": PAPER.get(m, {}).get(size, (None, None))[1],
+                   "paper_sr": paper.get(m, {}).get(size, (None, None))[0],
+                   "paper_steps": paper.get(m, {}).get(size, (None, None))[1],
                    "switches": switches, "starts": res["starts"], "compile_s": res["compile_s"], "run_s": res["run_s"],
                    "env_steps_per_s": episodes * steps / res["run_s"]}
             recs = [{"method": m, "size": size, "episode": i, "layout": int(res["layout"][i]),
