@@ -151,6 +151,22 @@ def setup(method: str, checkpoints: str = "checkpoints", policies: dict[str, str
     return evaluate.method_setup(names[0], checkpoints, policies or {})
 
 
+def astar_methods(checkpoints: str = "checkpoints") -> list[str]:
+    """The methods of `evaluate.METHODS` whose layer runs A* guidance, by their policies in
+    `checkpoints` (PID always; a method without a policy there is left out)."""
+    from pgf_mjx import evaluate
+
+    names = []
+    for name in evaluate.METHODS:
+        try:
+            switches, _ = evaluate.method_setup(name, checkpoints, {})
+        except FileNotFoundError:
+            continue
+        if switches.get("guidance", "astar") == "astar":
+            names.append(name)
+    return names
+
+
 def run(method: str, size: int, episodes: int, layouts: int = 50, steps: int = 512, seed: int = 0,
         layout_set: str = "dev", checkpoints: str = "checkpoints", policies: dict[str, str] | None = None,
         family: str = "dense") -> tuple[list[dict], str]:
@@ -205,7 +221,8 @@ def main(argv=None) -> None:
         p.error(str(e))
     if args.guidance and method_setup[0].get("guidance", "astar") != "astar":
         p.error(f"--guidance compares A* with the straight line; {args.method} runs guidance "
-                f"{method_setup[0]['guidance']!r}: choose a method with A* guidance (pid, pgf_mappo, no_suppression)")
+                f"{method_setup[0]['guidance']!r}: choose a method with A* guidance "
+                f"({', '.join(astar_methods(args.checkpoints))})")
     episodes, starts, guide = run_setup(method_setup, args.size, args.episodes, args.layouts, args.steps, args.seed,
                                         args.layout_set, guidance=args.guidance, family=args.family)
     rows = summary(episodes)

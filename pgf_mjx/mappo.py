@@ -615,8 +615,8 @@ class Trainer:
         self.batch_sharding = NamedSharding(self.mesh, P("data"))
         self.replicated = NamedSharding(self.mesh, P())
         self.init = jax.jit(self._init, out_shardings=self.replicated)
-        self._env_reset = sharded_env_reset(self.env, self.mesh)
-        self.reset = jax.jit(self._reset, out_shardings=self.batch_sharding)
+        self.reset = jax.jit(functools.partial(self._reset, sharded_env_reset(self.env, self.mesh)),
+                             out_shardings=self.batch_sharding)
         seq = NamedSharding(self.mesh, P(None, "data"))  # time-major [T, S, ...]
 
         def place(b: Batch) -> Batch:
@@ -655,9 +655,9 @@ class Trainer:
             success=jp.float32(0.0), rnd=rnd_state,
         )
 
-    def _reset(self, key: jax.Array, stage: jax.Array) -> Carry:
+    def _reset(self, env_reset: Callable, key: jax.Array, stage: jax.Array) -> Carry:
         b, n = self.cfg.num_envs, self.env.n_pursuers
-        es = self._env_reset(jax.random.split(key, b), stage)
+        es = env_reset(jax.random.split(key, b), stage)
         zeros = jp.zeros((b,), jp.int32)
         return Carry(env_state=es, hidden=self.nets.initial_hidden(b * n), episode_return=jp.zeros((b,)),
                      episode_length=jp.zeros((b,)), episode_start=zeros)

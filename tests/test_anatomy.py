@@ -133,7 +133,9 @@ def test_guidance_step_reads_the_line_to_the_subgoal():
     np.testing.assert_allclose(np.asarray(rec["goal_distance"]), [[4.0, 2.0]])
 
 
-def test_guidance_needs_a_method_with_astar_guidance(capsys):
+def test_guidance_needs_a_method_with_astar_guidance(capsys, tmp_path):
     with pytest.raises(SystemExit):
         anatomy.main(["--method", "euclidean", "--guidance"])
-    assert "choose a method with A* guidance" in capsys.readouterr().err
+    # the list comes from the policies' own switches: Euclidean and Vanilla run other guidance
+    assert "choose a method with A* guidance (pid, no_suppression, pgf_mappo)" in capsys.readouterr().err
+    assert anatomy.astar_methods(str(tmp_path)) == ["pid"]  # no policies there: the rule-based controller only
