@@ -160,7 +160,7 @@ def astar_methods(checkpoints: str = "checkpoints") -> list[str]:
     for name in evaluate.METHODS:
         try:
             switches, _ = evaluate.method_setup(name, checkpoints, {})
-        except FileNotFoundError:
+        except (FileNotFoundError, ValueError):  # no policy there, or one that does not load
             continue
         if switches.get("guidance", "astar") == "astar":
             names.append(name)

@@ -16,7 +16,7 @@ class EnvConfig:
     """
 
     # arena
-    arena_size: float = 10.0  # 10 (fixed training layout), 15 or 20 (dense random layouts)
+    arena_size: float = 10.0  # 10 (fixed training layout), 15 or 20 (random layouts of `layout_family`)
     layout_set: str = "train"  # "train": the fixed 10x10 map; "eval": seeds EVAL_SEED_OFFSET+i; "dev": seeds layout_seed+i
     n_layouts: int = 1  # layouts in the bank (ignored for "train")
     layout_seed: int = 0  # first seed of a "dev" bank (a fine-tune can train on dev seeds a dev evaluation does not use)

@@ -14,11 +14,13 @@ import argparse
 import os
 import time
 
+from pgf_mjx.layout import FAMILIES
+
 
 def main(argv=None) -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--arena", type=int, default=10, choices=[10, 15, 20])
-    p.add_argument("--family", default="dense", choices=["dense", "boulders"],
+    p.add_argument("--family", default="dense", choices=list(FAMILIES),
                    help="layout family of the 15/20 m evaluation layouts (pgf_mjx.layout.FAMILIES)")
     p.add_argument("--episodes", type=int, default=16)
     p.add_argument("--seed", type=int, default=0)

@@ -585,12 +585,16 @@ def main(argv=None) -> None:
         return
     policies = parse_policies(p, args.policy)
     switches = parse_switches(p, args.switch)
-    if args.out is None and args.layout_set == "eval" and args.family == "dense" and not args.merge:
+    if args.merge and args.family != "dense":
+        p.error(f"--merge builds Table I from dense-family runs: drop --family {args.family}")
+    if args.out is None and args.layout_set == "eval" and not args.merge:
         replaced = sorted(k for k in policies if k in METHODS)
         if args.checkpoints != p.get_default("checkpoints") or replaced or switches:
             other = (f"--policy {', '.join(replaced)}" if replaced else "--switch" if switches
                      else f"--checkpoints {args.checkpoints}")
-            p.error(f"{other} swaps Table I's policies: give --out (the default, results/eval, is the committed Table I)")
+            table = "results/eval, is the committed Table I" if args.family == "dense" else \
+                f"results/eval_{args.family}, holds Table I's policies on that family"
+            p.error(f"{other} swaps Table I's policies: give --out (the default, {table})")
     if args.out is None:  # a dev run, or another family, never overwrites the committed Table I
         args.out = ("results/eval" + ("" if args.layout_set == "eval" else "_dev")
                     + ("" if args.family == "dense" else f"_{args.family}"))

@@ -10,7 +10,7 @@ code must only use seeds below `EVAL_SEED_OFFSET`, so evaluation layouts are nev
 "Dense" (`DENSE_15`, `DENSE_20`) is the project's choice, the paper gives no numbers: 20 obstacles on
 15 x 15 m and 36 on 20 x 20 m, radii uniform in [0.3, 0.8] m, a free gap of at least 0.6 m between
 any two obstacles and between any obstacle and a wall, free space connected for a 0.25 m robot.
-Dense is the family of Table I and of every training run.
+Dense is the family of Table I and of every committed policy's training.
 
 "Boulders" (`BOULDERS_15`, `BOULDERS_20`, a second family, not Table I): fewer, larger obstacles,
 8 on 15 x 15 m and 14 on 20 x 20 m, radii uniform in [1.0, 2.0] m, the same gap rule; about a

@@ -60,7 +60,7 @@ class TrainConfig:
     # env: "pgf" (PGFEnv on the fixed 10x10 training map) or "fast" (fast_env.FastEnv, for smoke runs)
     env: str = "pgf"
     # training arena of the "pgf" env: 10 = the fixed 10x10 training map; 15 or 20 = `train_layouts`
-    # dense layouts of that size from the "dev" seeds train_layout_seed..+train_layouts-1 (below
+    # layouts of that size (family `train_layout_family`) from the "dev" seeds train_layout_seed..+train_layouts-1 (below
     # layout.EVAL_SEED_OFFSET: never an evaluation layout; `evaluate --layout-set dev` uses dev seeds
     # 0..49, so a fine-tune chosen with it should start elsewhere, e.g. train_layout_seed=1000)
     train_arena: int = 10
@@ -121,7 +121,7 @@ class TrainConfig:
         if self.env not in ("pgf", "fast"):
             raise ValueError(f"env must be 'pgf' or 'fast', got {self.env!r}")
         if self.train_arena not in (10, 15, 20):
-            raise ValueError(f"train_arena must be 10 (the fixed training map), 15 or 20 (dense dev layouts), got {self.train_arena}")
+            raise ValueError(f"train_arena must be 10 (the fixed training map), 15 or 20 (dev layouts), got {self.train_arena}")
         if self.train_layouts < 1:
             raise ValueError(f"train_layouts must be >= 1, got {self.train_layouts}")
         if self.train_layout_seed != 0 and self.train_arena == 10:

@@ -9,7 +9,8 @@
 The episode runs jitted (`pgf_mjx.render.record`) for `--steps` control steps or until capture;
 its frames are rendered afterwards with MuJoCo's offscreen renderer (EGL, else OSMesa, or the
 `MUJOCO_GL` you set) and encoded with imageio-ffmpeg. `--size 10` is the fixed training map;
-15 and 20 use evaluation layout `--layout` (seed 1,000,000 + layout). `--seed` draws the spawn,
+15 and 20 use evaluation layout `--layout` (seed 1,000,000 + layout) of `--family` (dense, or
+boulders: `pgf_mjx.layout.FAMILIES`). `--seed` draws the spawn,
 headings and the evader's noise.
 """
 
@@ -21,6 +22,8 @@ import sys
 import time
 from pathlib import Path
 
+from pgf_mjx.layout import FAMILIES  # numpy and scipy only: safe before the GL backend is chosen
+
 
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -29,7 +32,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="scripted controller when no checkpoint is given (pid needs the guidance layer)")
     p.add_argument("--size", type=int, default=20, choices=[10, 15, 20], help="arena side, metres")
     p.add_argument("--layout", type=int, default=0, help="evaluation layout index (15/20 m arenas)")
-    p.add_argument("--family", default="dense", choices=["dense", "boulders"],
+    p.add_argument("--family", default="dense", choices=list(FAMILIES),
                    help="layout family of the 15/20 m evaluation layouts (pgf_mjx.layout.FAMILIES)")
     p.add_argument("--seed", type=int, default=0, help="episode seed (spawn, headings, evader noise)")
     p.add_argument("--steps", type=int, default=512, help="control steps at most (stops at capture)")
@@ -96,7 +99,8 @@ def main(argv: list[str] | None = None) -> None:
     from pgf_mjx.env import PursuitEnv
 
     layouts = None if args.size == 10 else [layout.eval_layouts(float(args.size), args.layout + 1, args.family)[args.layout]]
-    env = PursuitEnv(arena_config(args.size, n_layouts=1), layouts=layouts)
+    family = {} if args.size == 10 else {"layout_family": args.family}
+    env = PursuitEnv(arena_config(args.size, n_layouts=1, **family), layouts=layouts)
     try:
         rollout_env, policy = render.make_policy(env, args.controller, args.checkpoint)
         overlays = render.Overlays(
@@ -130,7 +134,7 @@ def main(argv: list[str] | None = None) -> None:
             else:
                 n = render.export_episode(renderer, trace, args.out, args.camera, args.fps, not args.no_progress)
     t2 = time.perf_counter()
-    print(f"{args.size} m arena, layout {args.layout}, seed {args.seed}, {args.controller if args.checkpoint is None else args.checkpoint}: "
+    print(f"{args.size} m arena ({args.family}), layout {args.layout}, seed {args.seed}, {args.controller if args.checkpoint is None else args.checkpoint}: "
           f"{summary}")
     print(f"wrote {args.out}: {n} frame(s); rollout {t1 - t0:.1f} s (incl. compile), "
           f"render+encode {t2 - t1:.1f} s, total {t2 - t0:.1f} s")

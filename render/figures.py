@@ -3,7 +3,8 @@
     python render/figures.py --size 20 --seed 0 --out-dir figures/
     python render/figures.py --size 20 --seed 3 --controller pid --out-dir figures/
 
-Writes `<out-dir>/trajectory_s<size>_l<layout>_seed<seed>.png` (obstacles, pursuer paths with
+Writes `<out-dir>/trajectory_s<size>_l<layout>_seed<seed>.png` (`trajectory_boulders_s...` with
+`--family boulders`; obstacles, pursuer paths with
 start circles and end triangles, the evader's path ending in a star) and, when the rollout carries
 a confidence map (the guidance layer: `--controller pid`, or `--checkpoint checkpoints/pgf_mappo`),
 `confidence_...png` of the map at capture. Without one it says so and writes no confidence figure.
@@ -17,6 +18,8 @@ import os
 import sys
 from pathlib import Path
 
+from pgf_mjx.layout import FAMILIES  # numpy and scipy only: safe before the GL backend is chosen
+
 
 def main(argv: list[str] | None = None) -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -24,7 +27,7 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--controller", default="pid", choices=["search", "pid"])
     p.add_argument("--size", type=int, default=20, choices=[10, 15, 20], help="arena side, metres")
     p.add_argument("--layout", type=int, default=0, help="evaluation layout index (15/20 m arenas)")
-    p.add_argument("--family", default="dense", choices=["dense", "boulders"],
+    p.add_argument("--family", default="dense", choices=list(FAMILIES),
                    help="layout family of the 15/20 m evaluation layouts (pgf_mjx.layout.FAMILIES)")
     p.add_argument("--seed", type=int, default=0, help="episode seed (spawn, headings, evader noise)")
     p.add_argument("--steps", type=int, default=512, help="control steps at most (stops at capture)")
@@ -45,17 +48,20 @@ def main(argv: list[str] | None = None) -> None:
     from pgf_mjx.env import PursuitEnv
 
     layouts = None if args.size == 10 else [layout.eval_layouts(float(args.size), args.layout + 1, args.family)[args.layout]]
-    env = PursuitEnv(arena_config(args.size, n_layouts=1), layouts=layouts)
+    family = {} if args.size == 10 else {"layout_family": args.family}
+    env = PursuitEnv(arena_config(args.size, n_layouts=1, **family), layouts=layouts)
     try:
         rollout_env, policy = render.make_policy(env, args.controller, args.checkpoint)
         trace = render.record(rollout_env, policy, jax.random.PRNGKey(args.seed), args.steps)
     except (ValueError, RuntimeError) as err:
         raise SystemExit(f"figures: {err}")
-    stem = f"s{args.size}_l{args.layout}_seed{args.seed}"
+    tag = "" if args.family == "dense" else f"{args.family}_"
+    stem = f"{tag}s{args.size}_l{args.layout}_seed{args.seed}"
     who = args.controller if args.checkpoint is None else Path(args.checkpoint).name
     capture = trace.capture_step()
     outcome = f"captured at step {capture}" if capture is not None else f"not captured in {trace.length()} steps"
-    title = f"{args.size}x{args.size} m, layout {args.layout}, seed {args.seed}, {who}: {outcome}"
+    where = f"{args.size}x{args.size} m" + ("" if args.family == "dense" else f" {args.family}")
+    title = f"{where}, layout {args.layout}, seed {args.seed}, {who}: {outcome}"
     out = Path(args.out_dir)
     print(f"wrote {render.save_figure(render.trajectory_figure(env, trace, title), out / f'trajectory_{stem}.png')}")
     if trace.confidence is None:

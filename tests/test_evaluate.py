@@ -184,6 +184,11 @@ def test_boulders_family_runs_on_its_own_layouts_and_never_lands_in_table_one(tm
     with pytest.raises(SystemExit):
         evaluate.main(["--methods", "pid", "--family", "boulders"])  # default sizes hold 10
     assert "drop 10 from --sizes" in capsys.readouterr().err and not calls
+    for argv, says in ((["--checkpoints", "checkpoints/ft20"], "results/eval_boulders, holds Table I's policies"),
+                       (["--merge", "a", "b"], "drop --family boulders")):
+        with pytest.raises(SystemExit):  # the committed boulders table is never overwritten by other policies
+            evaluate.main(argv + ["--methods", "pid", "--sizes", "15", "--family", "boulders"])
+        assert says in capsys.readouterr().err and not calls
     evaluate.main(["--methods", "pid", "--sizes", "15", "--family", "boulders", "--episodes", "2"])
     out = tmp_path / "results" / "eval_boulders"
     assert calls == ["boulders"] and json.loads((out / "table1.json").read_text())["args"]["family"] == "boulders"

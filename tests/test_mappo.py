@@ -294,6 +294,19 @@ def test_checkpoint_errors(smoke_runs, tmp_path):
     assert meta["stage"] == 4 and int(ts.update) == meta["update"]
     with pytest.raises(ValueError, match="stage_steps"):
         checkpoint.load_resume(full, template, dataclasses.replace(cfg, stage_steps=(2048,) + cfg.stage_steps[1:]))
+    # a run written before a config field existed resumes when the field is at its default, not otherwise
+    older = tmp_path / "older"
+    shutil.copytree(full / "resume", older / "resume")
+    meta_path = older / "resume" / "meta.json"
+    saved = json.loads(meta_path.read_text())
+    assert saved["config"]["train_layout_family"] == "dense" and cfg.learning_rate != mappo.TrainConfig.learning_rate
+    del saved["config"]["train_layout_family"]
+    meta_path.write_text(json.dumps(saved))
+    assert checkpoint.load_resume(older, template, cfg)[1]["update"] == meta["update"]
+    del saved["config"]["learning_rate"]  # missing, so the default 3e-4, which this run did not use
+    meta_path.write_text(json.dumps(saved))
+    with pytest.raises(ValueError, match="'learning_rate': \\(0.0003"):
+        checkpoint.load_resume(older, template, cfg)
     broken = tmp_path / "broken"
     shutil.copytree(full / "resume", broken / "resume")
     part = broken / "resume" / "state.msgpack.00"
