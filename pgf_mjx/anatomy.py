@@ -196,6 +196,7 @@ def run_setup(method_setup: tuple, size: int, episodes: int, layouts: int = 50, 
 
 def main(argv=None) -> None:
     from pgf_mjx import evaluate
+    from pgf_mjx.layout import FAMILIES
 
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--method", default="pid", help=f"one of: {', '.join(evaluate.METHODS)} (or a --policy NAME)")
@@ -205,7 +206,7 @@ def main(argv=None) -> None:
     p.add_argument("--steps", type=int, default=512, help="T_max")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--layout-set", default="dev", choices=["dev", "eval"])
-    p.add_argument("--family", default="dense", choices=list(evaluate.layout_families()),
+    p.add_argument("--family", default="dense", choices=list(FAMILIES),
                    help="15/20 m layout family (pgf_mjx.layout.FAMILIES)")
     p.add_argument("--checkpoints", default="checkpoints")
     p.add_argument("--policy", action="append", default=[], metavar="NAME=DIR")

@@ -37,18 +37,6 @@ def config_dict(cfg) -> dict[str, Any]:
     return {k: list(v) if isinstance(v, tuple) else v for k, v in dataclasses.asdict(cfg).items()}
 
 
-def _field_defaults(cfg) -> dict[str, Any]:
-    """The default of every field of `cfg`'s dataclass that has one, JSON-ready like `config_dict`."""
-    out = {}
-    for f in dataclasses.fields(cfg):
-        if f.default is not dataclasses.MISSING:
-            out[f.name] = list(f.default) if isinstance(f.default, tuple) else f.default
-        elif f.default_factory is not dataclasses.MISSING:
-            v = f.default_factory()
-            out[f.name] = list(v) if isinstance(v, tuple) else v
-    return out
-
-
 def save_resume(run_dir: str | Path, ts, cfg, extra: dict | None = None) -> Path:
     """Writes `ts` (a `mappo.TrainState`) under `run_dir/resume/`."""
     run_dir = Path(run_dir)
@@ -100,7 +88,7 @@ def load_resume(run_dir: str | Path, template, cfg) -> tuple[Any, dict]:
     if hashlib.sha256(data).hexdigest() != meta["sha256"]:
         raise ValueError(f"checkpoint {folder} is corrupt (checksum mismatch); copy its parts again")
     # a key the saved config lacks (a field added since it was written) counts as that field's default
-    saved, now = {**_field_defaults(cfg), **meta["config"]}, config_dict(cfg)
+    saved, now = {**config_dict(type(cfg)()), **meta["config"]}, config_dict(cfg)
     changed = {k: (saved.get(k), v) for k, v in now.items() if saved.get(k) != v and k not in RESUMABLE_CHANGES}
     stage = meta["stage"]
     if "stage_steps" in changed and saved["stage_steps"][:stage] == now["stage_steps"][:stage]:

@@ -40,7 +40,7 @@ def main(argv=None) -> None:
 
     if args.arena == 10 and args.family != "dense":
         raise SystemExit(f"demo: --arena 10 is the fixed training map: --family {args.family} needs --arena 15 or 20")
-    cfg = arena_config(args.arena, n_layouts=args.episodes, **({} if args.arena == 10 else {"layout_family": args.family}))
+    cfg = arena_config(args.arena, n_layouts=args.episodes, layout_family=args.family)
     env = PursuitEnv(cfg)
     if args.write_xml:
         print(f"wrote {arena.write_xml(env.bank.layout(0), args.write_xml, cfg.n_pursuers)}")

@@ -65,13 +65,6 @@ METHODS: dict[str, Method] = {  # Table I's rows, in the paper's order
 }
 
 
-def layout_families() -> tuple[str, ...]:
-    """The layout families a 15/20 m run can use (`layout.FAMILIES`)."""
-    from pgf_mjx import layout
-
-    return tuple(layout.FAMILIES)
-
-
 def check_family(family: str, sizes: list[int]) -> None:
     """A ValueError when a layout family other than dense is asked for the fixed 10 m map."""
     if family != "dense" and 10 in sizes:
@@ -548,6 +541,8 @@ def write_paired(folder: Path, reference: str) -> list[dict]:
 
 
 def main(argv=None) -> None:
+    from pgf_mjx.layout import FAMILIES
+
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--methods", nargs="+", default=["all"], help=f"all or any of: {', '.join(METHODS)}")
     p.add_argument("--sizes", type=int, nargs="+", default=[10, 15, 20], choices=[10, 15, 20])
@@ -558,7 +553,7 @@ def main(argv=None) -> None:
     p.add_argument("--layout-set", default="eval", choices=["eval", "dev"],
                    help="dev: 15/20 m layouts from the training (dev) seeds, for choosing between policies "
                         "without touching the evaluation layouts (not Table I)")
-    p.add_argument("--family", default="dense", choices=list(layout_families()),
+    p.add_argument("--family", default="dense", choices=list(FAMILIES),
                    help="15/20 m layout family (pgf_mjx.layout.FAMILIES); Table I is dense, another family is not "
                         "Table I (default --out results/eval_FAMILY)")
     p.add_argument("--checkpoints", default="checkpoints", help="folder holding one policy folder per learned method")

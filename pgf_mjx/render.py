@@ -363,6 +363,17 @@ def record_batch(env: Any, policy: Policy, keys: jax.Array, steps: int) -> Trace
     return jax.device_get(jax.jit(jax.vmap(make_rollout(env, policy, steps)))(keys))
 
 
+def episode_env(size: int, layout_index: int = 0, family: str = "dense") -> Any:
+    """The `PursuitEnv` of one episode for the CLIs: the fixed 10x10 map (`size` 10), or evaluation
+    layout `layout_index` of the 15/20 m layout `family` (`layout.eval_layouts`)."""
+    from pgf_mjx import layout
+    from pgf_mjx.config import arena_config
+    from pgf_mjx.env import PursuitEnv
+
+    layouts = None if size == 10 else [layout.eval_layouts(float(size), layout_index + 1, family)[layout_index]]
+    return PursuitEnv(arena_config(size, n_layouts=1, layout_family=family), layouts=layouts)
+
+
 def make_policy(env: Any, controller: str = "search", checkpoint: str | os.PathLike | None = None) -> tuple[Any, Policy]:
     """The env to roll out and the policy of a named controller, for the CLIs.
 

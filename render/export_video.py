@@ -94,13 +94,7 @@ def main(argv: list[str] | None = None) -> None:
     import jax
     import numpy as np
 
-    from pgf_mjx import layout
-    from pgf_mjx.config import arena_config
-    from pgf_mjx.env import PursuitEnv
-
-    layouts = None if args.size == 10 else [layout.eval_layouts(float(args.size), args.layout + 1, args.family)[args.layout]]
-    family = {} if args.size == 10 else {"layout_family": args.family}
-    env = PursuitEnv(arena_config(args.size, n_layouts=1, **family), layouts=layouts)
+    env = render.episode_env(args.size, args.layout, args.family)
     try:
         rollout_env, policy = render.make_policy(env, args.controller, args.checkpoint)
         overlays = render.Overlays(
