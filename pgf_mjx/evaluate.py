@@ -455,6 +455,20 @@ def mcnemar_p(only_a: int, only_b: int) -> float:
     return min(1.0, 2 * (total / 2**n))
 
 
+def pair_counts(reference, method) -> dict:
+    """Paired outcomes of two runs of the same episodes (equal-length bool sequences, episode i
+    in both): the counts captured by both, by the reference only, by the method only and by
+    neither, and the exact McNemar p-value."""
+    a, b = [bool(x) for x in reference], [bool(x) for x in method]
+    if len(a) != len(b):
+        raise ValueError(f"paired runs need the same episodes, got {len(a)} and {len(b)} outcomes")
+    both = sum(x and y for x, y in zip(a, b))
+    only_ref = sum(x and not y for x, y in zip(a, b))
+    only_other = sum(y and not x for x, y in zip(a, b))
+    return {"episodes": len(a), "both": both, "only_reference": only_ref, "only_method": only_other,
+            "neither": len(a) - both - only_ref - only_other, "mcnemar_p": mcnemar_p(only_ref, only_other)}
+
+
 def paired(rows: list[dict], records: list[dict], reference: str) -> list[dict]:
     """Every method against `reference` on the same episodes, per size: the episodes captured by
     both, by the reference only and by the other only, and the exact McNemar p-value. Pairs need
@@ -493,12 +507,8 @@ def paired(rows: list[dict], records: list[dict], reference: str) -> list[dict]:
         a, b = by[ref], by[(method, size)]
         if sorted(a) != sorted(b):
             raise ValueError(f"{method} and {reference} on {size}x{size}: different episode sets")
-        both = sum(a[i] and b[i] for i in a)
-        only_ref = sum(a[i] and not b[i] for i in a)
-        only_other = sum(b[i] and not a[i] for i in a)
-        out.append({"size": size, "reference": reference, "method": method, "episodes": len(a), "both": both,
-                    "only_reference": only_ref, "only_method": only_other, "neither": len(a) - both - only_ref - only_other,
-                    "mcnemar_p": mcnemar_p(only_ref, only_other)})
+        out.append({"size": size, "reference": reference, "method": method,
+                    **pair_counts([a[i] for i in sorted(a)], [b[i] for i in sorted(a)])})
     out.sort(key=lambda r: (r["size"], r["method"]))
     return out
 
