@@ -1,19 +1,25 @@
 """How far one method's evaluation outcomes move when its starts change by rounding-sized amounts.
 
     python -m pgf_mjx.sensitivity --method pid --size 20 --nudge 1e-6 1e-3 --out results/screens/heading_nudge_pid_20
-    python -m pgf_mjx.sensitivity --method pgf_mappo --checkpoints checkpoints/ft20 --size 20 --nudge 1e-6
+    python -m pgf_mjx.sensitivity --method pid --size 20 --tf32 --out results/screens/tf32_pid_20   # TF32-rounded products
+    python -m pgf_mjx.sensitivity --method pgf_mappo --checkpoints checkpoints/ft20 --size 20 --nudge 1e-6 --out /tmp/nudge
 
 Runs the method on `evaluate`'s starts (same layouts, spawns, evader keys and --seed; the same
 --layout-set and --family choices) once as they are and once per NUDGE with every pursuer's start
 heading turned by NUDGE radians, and pairs each nudged run with the un-nudged one episode by
 episode (`evaluate.pair_counts`). On one device this is the spread that changes of the size of a
 float32 rounding give: read differences between devices (other rounding, same starts) against it.
-Not Table I: writes nudge.{json,md} under --out, never a table1.
+`--tf32` runs everything with the inputs of every float32 dot product rounded to TF32's 10-bit
+mantissa (`tf32_dots`): a CPU emulation of the reduced precision JAX uses by default for float32
+matrix products on recent NVIDIA GPUs (H100 / H200), to see whether that precision alone moves the
+outcomes. It may over-state the GPU's rounding: there only the products XLA runs as matrix
+multiplications on tensor cores are rounded (which ones is not measured here). Not Table I: writes nudge.{json,md} under --out, never a table1.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import time
@@ -25,6 +31,53 @@ from jaxtyping import Array, Float
 def nudge_headings(pose: Float[Array, "e r 3"], radians: float) -> Float[Array, "e r 3"]:
     """`pose` (x, y, heading per episode and robot) with every heading turned by `radians`."""
     return pose.at[..., 2].add(radians)
+
+
+def round_to_tf32(x: Array) -> Array:
+    """float32 `x` rounded to nearest on TF32's 10-bit mantissa (other dtypes unchanged)."""
+    import jax
+    import jax.numpy as jp
+
+    if x.dtype != jp.float32:
+        return x
+    bits = jax.lax.bitcast_convert_type(x, jp.uint32)
+    bits = (bits + jp.uint32(1 << 12)) & jp.uint32(0xFFFFE000)  # drop 13 of the 23 mantissa bits, rounding
+    return jax.lax.bitcast_convert_type(bits, jp.float32)
+
+
+@contextlib.contextmanager
+def tf32_dots(clear_caches: bool = True):
+    """Within the block, every `lax.dot_general` traced (jnp.dot, matmul, tensordot, flax's Dense;
+    MJX's products) rounds its float32 inputs to TF32 first. A function traced before the block
+    would keep what it was traced with, so by default JAX's caches and the evaluator's compiled
+    rollouts are dropped on entering and on leaving (`clear_caches=False` only for functions
+    never traced before)."""
+    import jax
+    import jax.numpy as jp
+    from jax._src.lax import lax as lax_internal
+
+    from pgf_mjx import evaluate
+
+    def clear():
+        if clear_caches:
+            jax.clear_caches()
+            evaluate._COMPILED.clear()
+
+    full = lax_internal.dot_general
+    if getattr(full, "rounds_to_tf32", False):
+        raise RuntimeError("tf32_dots is already active")
+
+    def dot_general(lhs, rhs, *args, **kwargs):
+        return full(round_to_tf32(jp.asarray(lhs)), round_to_tf32(jp.asarray(rhs)), *args, **kwargs)
+
+    dot_general.rounds_to_tf32 = True
+    clear()
+    lax_internal.dot_general = jax.lax.dot_general = dot_general
+    try:
+        yield
+    finally:
+        lax_internal.dot_general = jax.lax.dot_general = full
+        clear()
 
 
 def nudged_runs(evaluator, setup: tuple, nudges: list[float]) -> list[dict]:
@@ -44,6 +97,7 @@ def nudged_runs(evaluator, setup: tuple, nudges: list[float]) -> list[dict]:
             rows.append({"nudge_rad": radians, "starts": evaluator.starts,
                          **rule_eval.summarise(res["captured"], res["steps"], res["collisions"]),
                          "paired_with_unnudged": evaluate.pair_counts(base, res["captured"]),
+                         "captured": [bool(c) for c in res["captured"]],
                          "compile_s": res["compile_s"], "run_s": res["run_s"]})
     finally:
         evaluator.pose = pose
@@ -76,8 +130,10 @@ def main(argv=None) -> None:
     p.add_argument("--family", default="dense", choices=list(FAMILIES))
     p.add_argument("--checkpoints", default="checkpoints")
     p.add_argument("--policy", action="append", default=[], metavar="NAME=DIR")
-    p.add_argument("--nudge", type=float, nargs="+", required=True, metavar="RAD",
+    p.add_argument("--nudge", type=float, nargs="*", default=[], metavar="RAD",
                    help="heading turns in radians, each run beside the un-nudged starts (e.g. 1e-6 1e-3)")
+    p.add_argument("--tf32", action="store_true",
+                   help="round every float32 dot product's inputs to TF32 (CPU emulation of the GPU default)")
     p.add_argument("--out", required=True, help="folder for nudge.json and nudge.md")
     args = p.parse_args(argv)
     if any(not abs(n) < 3.2 for n in args.nudge):  # also refuses nan and inf
@@ -97,9 +153,10 @@ def main(argv=None) -> None:
     device = f"{jax.devices()[0].platform}:{jax.devices()[0].device_kind}"
     t0 = time.perf_counter()
     ev = evaluate.Evaluator(args.size, args.episodes, args.layouts, args.steps, args.seed, args.layout_set, args.family)
-    rows = nudged_runs(ev, setup, args.nudge)
+    with tf32_dots() if args.tf32 else contextlib.nullcontext():
+        rows = nudged_runs(ev, setup, args.nudge)
     title = (f"{method} on {args.size}x{args.size} ({args.family}, {args.layout_set} layouts), {args.episodes} episodes, "
-             f"seed {args.seed}, start headings turned ({device})")
+             f"seed {args.seed}, start headings turned ({device}{', TF32-rounded dot products' if args.tf32 else ''})")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     (out / "nudge.json").write_text(json.dumps({"device": device, "args": vars(args), "rows": rows}, indent=1))

@@ -74,3 +74,42 @@ def test_bad_arguments_are_clear_errors(argv, says, monkeypatch, capsys):
     with pytest.raises(SystemExit):
         sensitivity.main(argv)
     assert says in capsys.readouterr().err
+
+
+def test_round_to_tf32_keeps_ten_mantissa_bits_rounding_to_nearest():
+    x = np.array([1.0, 1.0 + 2**-10, 1.0 + 2**-11 + 2**-13, 1.0 + 2**-12, -3.0e-5 * (1 + 2**-20), 7.0], np.float32)
+    got = np.asarray(sensitivity.round_to_tf32(jp.asarray(x)))
+    want = [1.0, 1.0 + 2**-10, 1.0 + 2**-10, 1.0, -3.0e-5, 7.0]  # 2^-11 + 2^-13 > half a step: up; 2^-12: down
+    np.testing.assert_allclose(got, np.float32(want), rtol=2**-11)
+    np.testing.assert_array_equal(got[[0, 1, 2, 3, 5]], np.float32([1.0, 1.0 + 2**-10, 1.0 + 2**-10, 1.0, 7.0]))
+    bits = got.view(np.uint32)
+    assert np.all(bits & 0x1FFF == 0)  # the 13 dropped mantissa bits are zero
+    ints = jp.arange(3)
+    assert sensitivity.round_to_tf32(ints) is ints  # other dtypes untouched
+
+
+def _product(m: int, k: int, n: int, fn):
+    """fn(a, b)[0, 0] for a (m, k) of 1 + 2^-12 (11 mantissa bits) and b (k, n) the identity's
+    first columns: exactly 1 + 2^-12 at full precision, 1.0 with TF32 inputs. Each call of the
+    test uses shapes no other test traces, so no cached trace of another precision is reused."""
+    a = jp.full((m, k), 1.0 + 2**-12, jp.float32)
+    b = jp.eye(k, n, dtype=jp.float32)
+    return float(fn(a, b)[0, 0])
+
+
+def test_tf32_dots_rounds_products_inside_the_block_only():
+    import jax
+
+    exact = float(np.float32(1.0 + 2**-12))
+    assert _product(7, 9, 5, jp.dot) == exact
+    with sensitivity.tf32_dots(clear_caches=False):
+        assert _product(13, 17, 11, jp.dot) == 1.0
+        assert _product(13, 19, 11, jax.jit(lambda x, y: x @ y)) == 1.0
+        with pytest.raises(RuntimeError, match="already active"):
+            with sensitivity.tf32_dots(clear_caches=False):
+                pass
+    assert _product(19, 23, 29, jax.jit(lambda x, y: jp.dot(x, y))) == exact
+    with pytest.raises(ValueError):
+        with sensitivity.tf32_dots(clear_caches=False):
+            raise ValueError("inside")
+    assert _product(31, 37, 41, jp.dot) == exact  # restored after an error too
