@@ -64,11 +64,16 @@ def summarise(captured, steps, collisions) -> dict:
     }
 
 
+def sr_steps_cells(r: dict) -> str:
+    """The Markdown cells "SR (CI) | mean / median steps" of one `summarise` row (no outer bars)."""
+    ms = "-" if r["mean_steps"] is None else f"{r['mean_steps']:.0f} / {r['median_steps']:.0f}"
+    return f"{100 * r['sr']:.1f}% ({100 * r['sr_ci95'][0]:.0f}-{100 * r['sr_ci95'][1]:.0f}) | {ms}"
+
+
 def table_cells(r: dict) -> str:
     """The Markdown cells of one `summarise` row (size, SR with CI, steps, collision, clean capture)."""
-    ms = "-" if r["mean_steps"] is None else f"{r['mean_steps']:.0f} / {r['median_steps']:.0f}"
-    return (f"| {r['size']}x{r['size']} | {100 * r['sr']:.1f}% ({100 * r['sr_ci95'][0]:.0f}-{100 * r['sr_ci95'][1]:.0f}) "
-            f"| {ms} | {100 * r['collision_rate']:.0f}% | {100 * r['clean_capture_rate']:.0f}% |")
+    return (f"| {r['size']}x{r['size']} | {sr_steps_cells(r)} "
+            f"| {100 * r['collision_rate']:.0f}% | {100 * r['clean_capture_rate']:.0f}% |")
 
 
 def make_envs(size: int, layouts: int, pgf_overrides: dict, env_overrides: dict | None = None):

@@ -105,12 +105,13 @@ def nudged_runs(evaluator, setup: tuple, nudges: list[float]) -> list[dict]:
 
 
 def markdown(rows: list[dict], title: str) -> str:
+    from pgf_mjx.rule_eval import sr_steps_cells
+
     lines = [title, "", "| heading nudge (rad) | SR (95% CI) | mean / median steps | both / un-nudged only / nudged only / neither | McNemar p |",
              "|---|---|---|---|---|"]
     for r in rows:
-        p, (lo, hi) = r["paired_with_unnudged"], r["sr_ci95"]
-        steps = "-" if r["mean_steps"] is None else f"{r['mean_steps']:.0f} / {r['median_steps']:.0f}"
-        lines.append(f"| {r['nudge_rad']:g} | {100 * r['sr']:.1f}% ({100 * lo:.0f}-{100 * hi:.0f}) | {steps} "
+        p = r["paired_with_unnudged"]
+        lines.append(f"| {r['nudge_rad']:g} | {sr_steps_cells(r)} "
                      f"| {p['both']} / {p['only_reference']} / {p['only_method']} / {p['neither']} | {p['mcnemar_p']:.3g} |")
     return "\n".join(lines) + "\n"
 
@@ -160,8 +161,9 @@ def main(argv=None) -> None:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     (out / "nudge.json").write_text(json.dumps({"device": device, "args": vars(args), "rows": rows}, indent=1))
-    (out / "nudge.md").write_text(markdown(rows, title))
-    print(markdown(rows, title))
+    table = markdown(rows, title)
+    (out / "nudge.md").write_text(table)
+    print(table)
     print(f"total {time.perf_counter() - t0:.1f} s")
 
 
