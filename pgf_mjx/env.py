@@ -163,17 +163,17 @@ class PursuitEnv:
 
     def host_model(self, layout_index: int) -> mujoco.MjModel:
         """A MuJoCo C model of layout `layout_index` (obstacles and their visuals placed), e.g. to
-        compare with MuJoCo C, to render, or to open in the viewer. Sensors stay enabled."""
-        model = self.spec.compile()
-        centers, radii = arena.obstacle_slots(len(self.ids.obstacle_geom), self.bank.layout(int(layout_index)))
-        for collider, visual, c, r in zip(self.ids.obstacle_geom, self.ids.obstacle_visual, centers, radii):
-            model.geom_pos[collider] = c
-            model.geom_size[collider] = [r, arena.OBSTACLE_HALF_HEIGHT, 0.0]
-            model.geom_rbound[collider] = r + arena.OBSTACLE_HALF_HEIGHT
-            model.geom_pos[visual] = [c[0], c[1], c[2] - arena.OBSTACLE_Z + arena.OBSTACLE_HALF_HEIGHT]
-            model.geom_size[visual] = [r, arena.OBSTACLE_HALF_HEIGHT, 0.0]
-            model.geom_rbound[visual] = float(np.hypot(r, arena.OBSTACLE_HALF_HEIGHT))
-        return model
+        compare with MuJoCo C, to render, or to open in the viewer. Sensors stay enabled.
+
+        Compiled from the arena spec with the layout's obstacles in the slots, the same geoms as
+        the env's model: MuJoCo C's collision needs the bounding boxes and the world body's
+        bounding-volume hierarchy that only compilation builds (editing a compiled model's
+        `geom_pos` / `geom_size` leaves them stale, and C then misses every obstacle contact)."""
+        cfg = self.cfg
+        return arena.build_spec(
+            cfg.arena_size, cfg.n_pursuers, len(self.ids.obstacle_geom), self.bank.layout(int(layout_index)),
+            timestep=cfg.physics_dt, max_contact_points=cfg.max_contact_points, max_geom_pairs=cfg.max_geom_pairs,
+        ).compile()
 
     # -- API -----------------------------------------------------------------------------------
     def reset(self, key: jax.Array, params: EnvParams | None = None) -> State:
@@ -233,9 +233,11 @@ class PursuitEnv:
             evader_clearance=jp.zeros((evader.N_CANDIDATES,)),
         )
 
-    def advance(self, state: State, action: Float[Array, "n 2"]) -> State:
-        """Actions, evader decision, MJX substeps, impacts, capture and time limit; the returned
-        state's sensors are stale until `observe`."""
+    def physics_input(self, state: State, action: Float[Array, "n 2"]) -> tuple[jax.Array, mjx.Data, Float[Array, " r"]]:
+        """What one control step hands to the physics: the state's next key, the MJX data with every
+        robot's new heading, velocity and repulsion force written in (the evader's decision taken),
+        and the robots' new forward speeds. `advance` integrates that data for `n_substeps`; a
+        MuJoCo C `mj_step` of the same data is the reference of `pgf_mjx.fidelity`."""
         cfg = self.cfg
         n = self.n_pursuers
         if action.shape != (n, 2):
@@ -256,9 +258,15 @@ class PursuitEnv:
             state.pose[:, :2], cfg.repulsion_radius, cfg.repulsion_accel
         )
         pose = jp.concatenate([state.pose[:, :2], heading[:, None]], axis=-1)
-        m = self.model(state.layout)
-        d = physics.set_robots(state.data, self._robot_qpos, pose, velocity, force)
-        d = physics.integrate(m, d, cfg.n_substeps)
+        return key, physics.set_robots(state.data, self._robot_qpos, pose, velocity, force), speed
+
+    def advance(self, state: State, action: Float[Array, "n 2"]) -> State:
+        """Actions, evader decision, MJX substeps, impacts, capture and time limit; the returned
+        state's sensors are stale until `observe`."""
+        cfg = self.cfg
+        n = self.n_pursuers
+        key, d, speed = self.physics_input(state, action)
+        d = physics.integrate(self.model(state.layout), d, cfg.n_substeps)
         pose, _ = physics.read_robots(d, self._robot_qpos)
 
         gap, normal = physics.static_clearance(
