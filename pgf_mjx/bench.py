@@ -23,6 +23,7 @@ import platform
 import time
 from pathlib import Path
 
+from pgf_mjx import rule_eval
 from pgf_mjx.config import pgf_overrides
 
 
@@ -176,7 +177,8 @@ def main(argv=None) -> None:
     overrides = pgf_overrides(p, args.pgf, {"auto_reset": True})  # as pgf_fns builds it
     device = jax.devices()[0]
     info = dict(device=str(device), device_kind=getattr(device, "device_kind", ""), jax=jax.__version__,
-                host=platform.node(), steps=args.steps, pgf_overrides=overrides)
+                host=platform.node(), steps=args.steps, pgf_overrides=overrides,
+                matmul_precision=rule_eval.device_meta()["matmul_precision"])
     print(f"device: {info['device_kind'] or info['device']}  jax {jax.__version__}", flush=True)
     result = dict(info=info, batched=[], single=[])
     if not args.no_batched:

@@ -615,10 +615,10 @@ def main(argv=None) -> None:
     except ValueError as e:
         p.error(str(e))
     os.environ["XLA_FLAGS"] = (os.environ.get("XLA_FLAGS", "") + " --xla_cpu_enable_concurrency_optimized_scheduler=false").strip()
-    import jax
+    from pgf_mjx.rule_eval import device_meta
 
-    device = f"{jax.devices()[0].platform}:{jax.devices()[0].device_kind}"
-    meta = {"device": device, "args": vars(args)}
+    meta = {**device_meta(), "args": vars(args)}
+    device = meta["device"]
     out = Path(args.out)
     rows, records = [], []
 

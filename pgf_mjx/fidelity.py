@@ -23,7 +23,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 import platform
 from pathlib import Path
 
@@ -32,6 +31,7 @@ import jax.numpy as jp
 import mujoco
 import numpy as np
 
+from pgf_mjx import rule_eval
 from pgf_mjx.env import PursuitEnv, State
 
 
@@ -95,7 +95,7 @@ def summary(pos: np.ndarray, yaw: np.ndarray) -> dict:
 def pid_rollout_pairs(size: int, envs: int, steps: int, seed: int, family: str = "dense") -> tuple[PursuitEnv, dict]:
     """`physics_pairs` of a PID (Rule) rollout of `envs` episodes on `evaluate`'s starts of one
     size (episode i: layout i mod 50, spawn configuration i div 50, headings from `seed`)."""
-    from pgf_mjx import pid, rule_eval
+    from pgf_mjx import pid
 
     pe = rule_eval.make_envs(size, 50, {}, {"layout_family": family} if family != "dense" else None)
     lay, pose = rule_eval.starts(pe, envs, seed)
@@ -164,7 +164,7 @@ def main(argv: list[str] | None = None) -> None:
     result.update(
         device=str(jax.devices()[0].device_kind), platform=jax.default_backend(), host=platform.node(),
         jax=jax.__version__, mujoco=mujoco.__version__,
-        matmul_precision=os.environ.get("JAX_DEFAULT_MATMUL_PRECISION", jax.config.jax_default_matmul_precision),
+        matmul_precision=rule_eval.device_meta()["matmul_precision"],
         args={k: (str(v) if isinstance(v, Path) else v) for k, v in vars(args).items()},
     )
     args.out.parent.mkdir(parents=True, exist_ok=True)

@@ -76,6 +76,16 @@ def table_cells(r: dict) -> str:
             f"| {100 * r['collision_rate']:.0f}% | {100 * r['clean_capture_rate']:.0f}% |")
 
 
+def device_meta() -> dict:
+    """What a results file records of the device: "platform:kind", and JAX's default float32 matmul
+    precision (`JAX_DEFAULT_MATMUL_PRECISION`; "default" is the backend's own: reduced (TF32) on
+    recent NVIDIA GPUs, full on CPUs), since a device's rounding moves the episodes."""
+    import jax
+
+    d = jax.devices()[0]
+    return {"device": f"{d.platform}:{d.device_kind}", "matmul_precision": str(jax.config.jax_default_matmul_precision or "default")}
+
+
 def make_envs(size: int, layouts: int, pgf_overrides: dict, env_overrides: dict | None = None):
     from pgf_mjx.config import arena_config
     from pgf_mjx.env import PursuitEnv
@@ -175,13 +185,10 @@ def main(argv=None) -> None:
 
     args.pgf = pgf_overrides(p, args.pgf)
     os.environ.setdefault("XLA_FLAGS", "--xla_cpu_enable_concurrency_optimized_scheduler=false")
-    import jax
-    import numpy as np
-
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    device = f"{jax.devices()[0].platform}:{jax.devices()[0].device_kind}"
-    meta = {"device": device, "host": platform.node(), "args": vars(args)}
+    meta = {**device_meta(), "host": platform.node(), "args": vars(args)}
+    device = meta["device"]
     rows = []
     for size in args.sizes:
         t0 = time.perf_counter()

@@ -117,7 +117,7 @@ def markdown(rows: list[dict], title: str) -> str:
 
 
 def main(argv=None) -> None:
-    from pgf_mjx import evaluate
+    from pgf_mjx import evaluate, rule_eval
     from pgf_mjx.layout import FAMILIES
 
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -149,9 +149,8 @@ def main(argv=None) -> None:
     except (ValueError, FileNotFoundError) as e:
         p.error(str(e))
     os.environ["XLA_FLAGS"] = (os.environ.get("XLA_FLAGS", "") + " --xla_cpu_enable_concurrency_optimized_scheduler=false").strip()
-    import jax
-
-    device = f"{jax.devices()[0].platform}:{jax.devices()[0].device_kind}"
+    meta = rule_eval.device_meta()
+    device = meta["device"]
     t0 = time.perf_counter()
     ev = evaluate.Evaluator(args.size, args.episodes, args.layouts, args.steps, args.seed, args.layout_set, args.family)
     with tf32_dots() if args.tf32 else contextlib.nullcontext():
@@ -160,7 +159,7 @@ def main(argv=None) -> None:
              f"seed {args.seed}, start headings turned ({device}{', TF32-rounded dot products' if args.tf32 else ''})")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    (out / "nudge.json").write_text(json.dumps({"device": device, "args": vars(args), "rows": rows}, indent=1))
+    (out / "nudge.json").write_text(json.dumps({**meta, "args": vars(args), "rows": rows}, indent=1))
     table = markdown(rows, title)
     (out / "nudge.md").write_text(table)
     print(table)

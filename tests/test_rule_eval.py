@@ -60,3 +60,16 @@ def test_overrides_parse_as_literals_and_bench_checks_them_first(capsys, monkeyp
     with pytest.raises(SystemExit):  # bench builds its env with auto_reset=True itself
         bench.main(["--pgf", "auto_reset=False"])
     assert "auto_reset" in capsys.readouterr().err
+
+
+def test_device_meta_records_the_matmul_precision():
+    import jax
+
+    before = jax.config.jax_default_matmul_precision
+    try:
+        jax.config.update("jax_default_matmul_precision", None)
+        assert rule_eval.device_meta() == {"device": "cpu:cpu", "matmul_precision": "default"}
+        jax.config.update("jax_default_matmul_precision", "highest")
+        assert rule_eval.device_meta()["matmul_precision"] == "highest"
+    finally:
+        jax.config.update("jax_default_matmul_precision", before)
