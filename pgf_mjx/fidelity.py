@@ -13,8 +13,9 @@ layout's MuJoCo C model, and the robots' poses are compared with the env's own n
 step at a time: the error of a step, not of a trajectory (trajectories with contacts diverge from
 any float difference, see `pgf_mjx.sensitivity`).
 
-Reports, over all recorded robot-steps and over those with a contact in MuJoCo C: the median, 99th
-percentile and largest position error (m) and heading error (rad). Writes `--out` (JSON) and prints a
+Reports, over all recorded robot-steps and over the robot-steps in which that robot touched an
+obstacle, a wall or another robot in MuJoCo C: the median, 99th percentile and largest position
+error (m) and heading error (rad). Writes `--out` (JSON) and prints a
 Markdown table.
 """
 
@@ -48,18 +49,22 @@ def physics_pairs(env: PursuitEnv, before: State, action, after: State) -> dict[
     return {
         "layout": np.asarray(b.layout), "qpos": np.asarray(d.qpos), "qvel": np.asarray(d.qvel),
         "qfrc_applied": np.asarray(d.qfrc_applied), "qacc_warmstart": np.asarray(d.qacc_warmstart),
-        "mjx_qpos": np.asarray(flat(after).data.qpos),
+        "mjx_qpos": np.asarray(after.data.qpos).reshape(m, -1),
     }
 
 
 def c_reference(env: PursuitEnv, pairs: dict[str, np.ndarray], n_substeps: int | None = None):
-    """MuJoCo C's poses after each step of `pairs` (`physics_pairs`) and whether it had a contact:
-    (qpos (m, nq), contact (m,)). `n_substeps` defaults to the env's (another value is a wrong
-    reference, for tests)."""
+    """MuJoCo C's poses after each step of `pairs` (`physics_pairs`) and which robots touched
+    something (an obstacle, a wall or another robot) in one of its substeps: (qpos (m, nq), contact
+    (m, robots), robots in the env's order). `n_substeps` defaults to the env's (another value is a
+    wrong reference, for tests)."""
     n_substeps = env.cfg.n_substeps if n_substeps is None else n_substeps
     models: dict[int, tuple[mujoco.MjModel, mujoco.MjData]] = {}
     out = np.empty_like(pairs["mjx_qpos"], dtype=np.float64)
-    contact = np.zeros(len(out), bool)
+    robot_geoms = [*env.ids.pursuer_geom.tolist(), int(env.ids.evader_geom)]
+    robot_of = np.full(max(robot_geoms) + 1, -1)
+    robot_of[robot_geoms] = np.arange(len(robot_geoms))
+    contact = np.zeros((len(out), len(robot_geoms)), bool)
     for i, idx in enumerate(pairs["layout"].tolist()):
         if idx not in models:
             m = env.host_model(idx)
@@ -70,7 +75,9 @@ def c_reference(env: PursuitEnv, pairs: dict[str, np.ndarray], n_substeps: int |
             getattr(d, name)[:] = pairs[name][i]
         for _ in range(n_substeps):
             mujoco.mj_step(m, d)
-            contact[i] |= d.ncon > 0
+            g = d.contact.geom[: d.ncon].ravel()
+            hit = robot_of[g[g < len(robot_of)]]
+            contact[i, hit[hit >= 0]] = True
         out[i] = d.qpos
     return out, contact
 
@@ -128,7 +135,7 @@ def run(size: int, envs: int, steps: int, seed: int, family: str, tf32: bool) ->
     return {
         "all": summary(pos, yaw),
         "contact": summary(pos[contact], yaw[contact]),
-        "steps_with_contact": float(contact.mean()),
+        "steps_with_contact": float(contact.any(axis=1).mean()),
     }
 
 
@@ -162,9 +169,7 @@ def main(argv: list[str] | None = None) -> None:
         ap.error("--family boulders has no 10x10 layouts (the 10x10 map is the training map); use --size 15 or 20")
     result = run(args.size, args.envs, args.steps, args.seed, args.family, args.tf32)
     result.update(
-        device=str(jax.devices()[0].device_kind), platform=jax.default_backend(), host=platform.node(),
-        jax=jax.__version__, mujoco=mujoco.__version__,
-        matmul_precision=rule_eval.device_meta()["matmul_precision"],
+        **rule_eval.device_meta(), host=platform.node(), jax=jax.__version__, mujoco=mujoco.__version__,
         args={k: (str(v) if isinstance(v, Path) else v) for k, v in vars(args).items()},
     )
     args.out.parent.mkdir(parents=True, exist_ok=True)

@@ -13,6 +13,8 @@ os.environ["XLA_FLAGS"] = (
     + " --xla_cpu_enable_concurrency_optimized_scheduler=false --xla_backend_optimization_level=0"
 ).strip()
 os.environ.setdefault("MUJOCO_GL", "egl")
+# the suite is a CPU suite (CI has no GPU): references and tolerances are those of CPU float32
+os.environ.setdefault("JAX_PLATFORMS", "cpu")
 
 import jax  # noqa: E402
 import numpy as np  # noqa: E402

@@ -34,10 +34,10 @@ def driven(dense_env):
 def test_mjx_steps_match_mujoco_c_with_contacts(driven):
     env, pairs = driven
     c_qpos, contact = fidelity.c_reference(env, pairs)
-    assert contact.sum() >= 10  # obstacle, wall and robot contacts are in the comparison
     pos, yaw = fidelity.errors(env, pairs, c_qpos)
-    assert pos.shape == (B * T, env.n_pursuers + 1)
-    assert pos[contact].max() < 1e-4 and pos.max() < 1e-4  # float32 MJX against float64 C
+    assert pos.shape == contact.shape == (B * T, env.n_pursuers + 1)
+    assert contact.sum() >= 10 and not contact.all()  # robot-steps with contacts are in the comparison
+    assert pos.max() < 1e-4  # float32 MJX against float64 C, contacts included
     assert yaw.max() < 1e-4
     # and the comparison can fail: one substep short is centimetres off
     short, _ = fidelity.c_reference(env, pairs, n_substeps=env.cfg.n_substeps - 1)
@@ -55,8 +55,8 @@ def test_host_model_has_the_layouts_obstacle_contacts(dense_env):
     c, r = lay.centers[0], lay.radii[0]
     d.qpos[q[0, :2]] = c + np.array([r + layout.ROBOT_RADIUS + 0.03, 0.0])
     mujoco.mj_forward(m, d)
-    touched = {int(d.contact.geom[k, i]) for k in range(d.ncon) for i in range(2)}
-    assert int(env.ids.obstacle_geom[0]) in touched and int(env.ids.pursuer_geom[0]) in touched
+    pairs = {frozenset(int(g) for g in d.contact.geom[k]) for k in range(d.ncon)}
+    assert frozenset((int(env.ids.obstacle_geom[0]), int(env.ids.pursuer_geom[0]))) in pairs
 
 
 def test_summary_and_markdown():
