@@ -570,7 +570,9 @@ class EpisodeRenderer:
 
     # -- model and data ------------------------------------------------------------------------
     def set_layout(self, index: int) -> None:
-        """Places layout `index`'s obstacles in the model (copied from `env.host_model`)."""
+        """Places layout `index`'s obstacles in the model (copied from `env.host_model`). For drawing
+        only: the copied geom fields do not include MuJoCo C's bounding-volume hierarchy, so simulate
+        in C on `env.host_model(index)` itself, not on this model."""
         index = int(index)
         if not 0 <= index < self.env.n_layouts:
             raise ValueError(f"layout index must be in [0, {self.env.n_layouts - 1}], got {index}")
