@@ -10,7 +10,8 @@ heading turned by NUDGE radians, and pairs each nudged run with the un-nudged on
 episode (`evaluate.pair_counts`). On one device this is the spread that changes of the size of a
 float32 rounding give: read differences between devices (other rounding, same starts) against it.
 `--tf32` runs everything with the inputs of every float32 dot product rounded to TF32's 10-bit
-mantissa (`tf32_dots`): a CPU emulation of the reduced precision JAX uses by default for float32
+mantissa (`tf32_dots`; `--tf32 physics` only those of the MJX substeps, `--tf32 other` all the
+others: ray casts, the layer, the policy): a CPU emulation of the reduced precision JAX uses by default for float32
 matrix products on recent NVIDIA GPUs (H100 / H200), to see whether that precision alone moves the
 outcomes. It may over-state the GPU's rounding: there only the products XLA runs as matrix
 multiplications on tensor cores are rounded (which ones is not measured here). Not Table I: writes nudge.{json,md} under --out, never a table1.
@@ -45,18 +46,25 @@ def round_to_tf32(x: Array) -> Array:
     return jax.lax.bitcast_convert_type(bits, jp.float32)
 
 
+TF32_SCOPES = ("all", "physics", "other")
+
+
 @contextlib.contextmanager
-def tf32_dots(clear_caches: bool = True):
+def tf32_dots(clear_caches: bool = True, scope: str = "all"):
     """Within the block, every `lax.dot_general` traced (jnp.dot, matmul, tensordot, flax's Dense;
-    MJX's products) rounds its float32 inputs to TF32 first. A function traced before the block
-    would keep what it was traced with, so by default JAX's caches and the evaluator's compiled
-    rollouts are dropped on entering and on leaving (`clear_caches=False` only for functions
-    never traced before)."""
+    MJX's products) rounds its float32 inputs to TF32 first. `scope` "physics" rounds only the
+    products traced inside `physics.integrate` (the MJX substeps of a control step), "other" every
+    product but those. A function traced before the block would keep what it was traced with, so
+    by default JAX's caches and the evaluator's compiled rollouts are dropped on entering and on
+    leaving (`clear_caches=False` only for functions never traced before)."""
     import jax
     import jax.numpy as jp
     from jax._src.lax import lax as lax_internal
 
-    from pgf_mjx import evaluate
+    from pgf_mjx import evaluate, physics
+
+    if scope not in TF32_SCOPES:
+        raise ValueError(f"scope must be one of {TF32_SCOPES}, got {scope!r}")
 
     def clear():
         if clear_caches:
@@ -66,18 +74,39 @@ def tf32_dots(clear_caches: bool = True):
     full = lax_internal.dot_general
     if getattr(full, "rounds_to_tf32", False):
         raise RuntimeError("tf32_dots is already active")
+    rounding = {"on": scope != "physics"}  # read at trace time
 
     def dot_general(lhs, rhs, *args, **kwargs):
-        return full(round_to_tf32(jp.asarray(lhs)), round_to_tf32(jp.asarray(rhs)), *args, **kwargs)
+        if rounding["on"]:
+            lhs, rhs = round_to_tf32(jp.asarray(lhs)), round_to_tf32(jp.asarray(rhs))
+        return full(lhs, rhs, *args, **kwargs)
+
+    integrate = physics.integrate
+
+    def scoped_integrate(*args, **kwargs):
+        before, rounding["on"] = rounding["on"], scope == "physics"
+        try:
+            return integrate(*args, **kwargs)
+        finally:
+            rounding["on"] = before
 
     dot_general.rounds_to_tf32 = True
     clear()
     lax_internal.dot_general = jax.lax.dot_general = dot_general
+    if scope != "all":
+        physics.integrate = scoped_integrate
     try:
         yield
     finally:
         lax_internal.dot_general = jax.lax.dot_general = full
+        physics.integrate = integrate
         clear()
+
+
+def tf32_words(scope: str | None) -> str:
+    """How a title names the TF32 emulation of a run (`--tf32 SCOPE`)."""
+    return {None: "", "all": ", TF32-rounded dot products", "physics": ", TF32-rounded dot products in the MJX substeps only",
+            "other": ", TF32-rounded dot products outside the MJX substeps"}[scope]
 
 
 def nudged_runs(evaluator, setup: tuple, nudges: list[float]) -> list[dict]:
@@ -133,8 +162,9 @@ def main(argv=None) -> None:
     p.add_argument("--policy", action="append", default=[], metavar="NAME=DIR")
     p.add_argument("--nudge", type=float, nargs="*", default=[], metavar="RAD",
                    help="heading turns in radians, each run beside the un-nudged starts (e.g. 1e-6 1e-3)")
-    p.add_argument("--tf32", action="store_true",
-                   help="round every float32 dot product's inputs to TF32 (CPU emulation of the GPU default)")
+    p.add_argument("--tf32", nargs="?", const="all", default=None, choices=TF32_SCOPES, metavar="SCOPE",
+                   help="round every float32 dot product's inputs to TF32 (CPU emulation of the GPU default); "
+                        "SCOPE physics: only inside the MJX substeps, other: everywhere else (default all)")
     p.add_argument("--out", required=True, help="folder for nudge.json and nudge.md")
     args = p.parse_args(argv)
     if any(not abs(n) < 3.2 for n in args.nudge):  # also refuses nan and inf
@@ -153,10 +183,10 @@ def main(argv=None) -> None:
     device = meta["device"]
     t0 = time.perf_counter()
     ev = evaluate.Evaluator(args.size, args.episodes, args.layouts, args.steps, args.seed, args.layout_set, args.family)
-    with tf32_dots() if args.tf32 else contextlib.nullcontext():
+    with tf32_dots(scope=args.tf32) if args.tf32 else contextlib.nullcontext():
         rows = nudged_runs(ev, setup, args.nudge)
     title = (f"{method} on {args.size}x{args.size} ({args.family}, {args.layout_set} layouts), {args.episodes} episodes, "
-             f"seed {args.seed}, start headings turned ({device}{', TF32-rounded dot products' if args.tf32 else ''})")
+             f"seed {args.seed}, start headings turned ({device}{tf32_words(args.tf32)})")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     (out / "nudge.json").write_text(json.dumps({**meta, "args": vars(args), "rows": rows}, indent=1))

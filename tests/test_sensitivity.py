@@ -97,6 +97,24 @@ def _product(m: int, k: int, n: int, fn):
     return float(fn(a, b)[0, 0])
 
 
+@pytest.mark.parametrize("scope, inside, outside", [("physics", 1.0, None), ("other", None, 1.0), ("all", 1.0, 1.0)])
+def test_tf32_scope_splits_the_physics_from_the_rest(scope, inside, outside, monkeypatch):
+    """"physics" rounds only the products traced inside `physics.integrate`, "other" all others.
+    (A stand-in integrate that is one product; `None` = exact.)"""
+    from pgf_mjx import physics
+
+    exact = float(np.float32(1.0 + 2**-12))
+    monkeypatch.setattr(physics, "integrate", lambda a, b: jp.dot(a, b))
+    base = {"physics": 43, "other": 47, "all": 53}[scope]  # shapes of this case only
+    with sensitivity.tf32_dots(clear_caches=False, scope=scope):
+        assert _product(base, 3, 5, physics.integrate) == (inside or exact)
+        assert _product(base, 5, 3, jp.dot) == (outside or exact)
+    assert _product(base, 7, 3, physics.integrate) == exact  # restored on leaving
+    with pytest.raises(ValueError, match="scope must be one of"):
+        with sensitivity.tf32_dots(clear_caches=False, scope="solver"):
+            pass
+
+
 def test_tf32_dots_rounds_products_inside_the_block_only():
     import jax
 
