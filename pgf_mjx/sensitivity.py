@@ -10,8 +10,8 @@ heading turned by NUDGE radians, and pairs each nudged run with the un-nudged on
 episode (`evaluate.pair_counts`). On one device this is the spread that changes of the size of a
 float32 rounding give: read differences between devices (other rounding, same starts) against it.
 `--tf32` runs everything with the inputs of every float32 dot product rounded to TF32's 10-bit
-mantissa (`tf32_dots`; `--tf32 physics` only those of the MJX substeps, `--tf32 other` all the
-others: ray casts, the layer, the policy): a CPU emulation of the reduced precision JAX uses by default for float32
+mantissa (`tf32_dots`; `--tf32 physics` only those of the MJX substeps, `--tf32 rays` only those of
+the ray casts, `--tf32 other` all but the MJX substeps': ray casts, the layer, the policy): a CPU emulation of the reduced precision JAX uses by default for float32
 matrix products on recent NVIDIA GPUs (H100 / H200), to see whether that precision alone moves the
 outcomes. It may over-state the GPU's rounding: there only the products XLA runs as matrix
 multiplications on tensor cores are rounded (which ones is not measured here). Not Table I: writes nudge.{json,md} under --out, never a table1.
@@ -46,15 +46,16 @@ def round_to_tf32(x: Array) -> Array:
     return jax.lax.bitcast_convert_type(bits, jp.float32)
 
 
-TF32_SCOPES = ("all", "physics", "other")
+TF32_SCOPES = ("all", "physics", "rays", "other")
 
 
 @contextlib.contextmanager
 def tf32_dots(clear_caches: bool = True, scope: str = "all"):
     """Within the block, every `lax.dot_general` traced (jnp.dot, matmul, tensordot, flax's Dense;
     MJX's products) rounds its float32 inputs to TF32 first. `scope` "physics" rounds only the
-    products traced inside `physics.integrate` (the MJX substeps of a control step), "other" every
-    product but those. A function traced before the block would keep what it was traced with, so
+    products traced inside `physics.integrate` (the MJX substeps of a control step), "rays" only
+    those of the ray casts (`PursuitEnv.sense`: lidars, line of sight, FOV, the evader's rays;
+    `PursuitEnv.static_rays`: the belief map's rays), "other" every product but the physics'. A function traced before the block would keep what it was traced with, so
     by default JAX's caches and the evaluator's compiled rollouts are dropped on entering and on
     leaving (`clear_caches=False` only for functions never traced before)."""
     import jax
@@ -62,6 +63,7 @@ def tf32_dots(clear_caches: bool = True, scope: str = "all"):
     from jax._src.lax import lax as lax_internal
 
     from pgf_mjx import evaluate, physics
+    from pgf_mjx.env import PursuitEnv
 
     if scope not in TF32_SCOPES:
         raise ValueError(f"scope must be one of {TF32_SCOPES}, got {scope!r}")
@@ -74,38 +76,47 @@ def tf32_dots(clear_caches: bool = True, scope: str = "all"):
     full = lax_internal.dot_general
     if getattr(full, "rounds_to_tf32", False):
         raise RuntimeError("tf32_dots is already active")
-    rounding = {"on": scope != "physics"}  # read at trace time
+    rounding = {"on": scope in ("all", "other")}  # read at trace time
 
     def dot_general(lhs, rhs, *args, **kwargs):
         if rounding["on"]:
             lhs, rhs = round_to_tf32(jp.asarray(lhs)), round_to_tf32(jp.asarray(rhs))
         return full(lhs, rhs, *args, **kwargs)
 
-    integrate = physics.integrate
+    def scoped(fn, on: bool):
+        def wrapped(*args, **kwargs):
+            before, rounding["on"] = rounding["on"], on
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                rounding["on"] = before
 
-    def scoped_integrate(*args, **kwargs):
-        before, rounding["on"] = rounding["on"], scope == "physics"
-        try:
-            return integrate(*args, **kwargs)
-        finally:
-            rounding["on"] = before
+        return wrapped
 
+    # (owner, attribute, rounding inside) of the functions whose products the scope sets apart
+    patches = {
+        "all": [], "physics": [(physics, "integrate", True)], "other": [(physics, "integrate", False)],
+        "rays": [(PursuitEnv, "sense", True), (PursuitEnv, "static_rays", True)],
+    }[scope]
+    originals = [(owner, name, getattr(owner, name)) for owner, name, _ in patches]
     dot_general.rounds_to_tf32 = True
     clear()
     lax_internal.dot_general = jax.lax.dot_general = dot_general
-    if scope != "all":
-        physics.integrate = scoped_integrate
+    for owner, name, on in patches:
+        setattr(owner, name, scoped(getattr(owner, name), on))
     try:
         yield
     finally:
         lax_internal.dot_general = jax.lax.dot_general = full
-        physics.integrate = integrate
+        for owner, name, fn in originals:
+            setattr(owner, name, fn)
         clear()
 
 
 def tf32_words(scope: str | None) -> str:
     """How a title names the TF32 emulation of a run (`--tf32 SCOPE`)."""
     return {None: "", "all": ", TF32-rounded dot products", "physics": ", TF32-rounded dot products in the MJX substeps only",
+            "rays": ", TF32-rounded dot products in the ray casts only",
             "other": ", TF32-rounded dot products outside the MJX substeps"}[scope]
 
 
@@ -164,7 +175,8 @@ def main(argv=None) -> None:
                    help="heading turns in radians, each run beside the un-nudged starts (e.g. 1e-6 1e-3)")
     p.add_argument("--tf32", nargs="?", const="all", default=None, choices=TF32_SCOPES, metavar="SCOPE",
                    help="round every float32 dot product's inputs to TF32 (CPU emulation of the GPU default); "
-                        "SCOPE physics: only inside the MJX substeps, other: everywhere else (default all)")
+                        "SCOPE physics: only inside the MJX substeps, rays: only in the ray casts, other: everywhere but the "
+                        "MJX substeps (default all)")
     p.add_argument("--out", required=True, help="folder for nudge.json and nudge.md")
     args = p.parse_args(argv)
     if any(not abs(n) < 3.2 for n in args.nudge):  # also refuses nan and inf

@@ -97,19 +97,24 @@ def _product(m: int, k: int, n: int, fn):
     return float(fn(a, b)[0, 0])
 
 
-@pytest.mark.parametrize("scope, inside, outside", [("physics", 1.0, None), ("other", None, 1.0), ("all", 1.0, 1.0)])
-def test_tf32_scope_splits_the_physics_from_the_rest(scope, inside, outside, monkeypatch):
-    """"physics" rounds only the products traced inside `physics.integrate`, "other" all others.
-    (A stand-in integrate that is one product; `None` = exact.)"""
+@pytest.mark.parametrize("scope, rounded", [
+    ("physics", (True, False, False)), ("rays", (False, True, False)), ("other", (False, True, True)), ("all", (True, True, True)),
+])
+def test_tf32_scope_splits_the_physics_the_rays_and_the_rest(scope, rounded, monkeypatch):
+    """Which products a scope rounds: inside `physics.integrate`, inside `PursuitEnv.sense`, and
+    elsewhere (stand-ins that are one product each)."""
     from pgf_mjx import physics
+    from pgf_mjx.env import PursuitEnv
 
     exact = float(np.float32(1.0 + 2**-12))
     monkeypatch.setattr(physics, "integrate", lambda a, b: jp.dot(a, b))
-    base = {"physics": 43, "other": 47, "all": 53}[scope]  # shapes of this case only
+    monkeypatch.setattr(PursuitEnv, "sense", lambda self, a, b: jp.dot(a, b))
+    m = {"physics": 43, "rays": 59, "other": 47, "all": 53}[scope]  # shapes of this case only
+    fns = (lambda a, b: physics.integrate(a, b), lambda a, b: PursuitEnv.sense(None, a, b), jp.dot)  # looked up at call
     with sensitivity.tf32_dots(clear_caches=False, scope=scope):
-        assert _product(base, 3, 5, physics.integrate) == (inside or exact)
-        assert _product(base, 5, 3, jp.dot) == (outside or exact)
-    assert _product(base, 7, 3, physics.integrate) == exact  # restored on leaving
+        got = tuple(_product(m, k, 3, fn) == 1.0 for k, fn in zip((3, 5, 7), fns))
+    assert got == rounded
+    assert _product(m, 9, 3, fns[0]) == exact and _product(m, 11, 3, fns[1]) == exact  # restored
     with pytest.raises(ValueError, match="scope must be one of"):
         with sensitivity.tf32_dots(clear_caches=False, scope="solver"):
             pass
