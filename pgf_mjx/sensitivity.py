@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import dataclasses
 import json
 import os
 import time
@@ -46,7 +47,8 @@ def round_to_tf32(x: Array) -> Array:
     return jax.lax.bitcast_convert_type(bits, jp.float32)
 
 
-TF32_SCOPES = ("all", "physics", "rays", "other")
+TF32_SCOPES = ("all", "physics", "rays", "evader_rays", "pursuer_rays", "other")
+EVADER_SENSORS = ("evader_sees", "evader_clearance")  # the `Sensors` fields the evader reads
 
 
 @contextlib.contextmanager
@@ -55,7 +57,10 @@ def tf32_dots(clear_caches: bool = True, scope: str = "all"):
     MJX's products) rounds its float32 inputs to TF32 first. `scope` "physics" rounds only the
     products traced inside `physics.integrate` (the MJX substeps of a control step), "rays" only
     those of the ray casts (`PursuitEnv.sense`: lidars, line of sight, FOV, the evader's rays;
-    `PursuitEnv.static_rays`: the belief map's rays), "other" every product but the physics'. A function traced before the block would keep what it was traced with, so
+    `PursuitEnv.static_rays`: the belief map's rays), "evader_rays" only what the evader reads of
+them (`EVADER_SENSORS`: its perception and clearance rays; `sense` is then traced twice, rounded and
+not, and the fields combined), "pursuer_rays" all the other rays, "other" every product but the
+physics'. A function traced before the block would keep what it was traced with, so
     by default JAX's caches and the evaluator's compiled rollouts are dropped on entering and on
     leaving (`clear_caches=False` only for functions never traced before)."""
     import jax
@@ -83,29 +88,56 @@ def tf32_dots(clear_caches: bool = True, scope: str = "all"):
             lhs, rhs = round_to_tf32(jp.asarray(lhs)), round_to_tf32(jp.asarray(rhs))
         return full(lhs, rhs, *args, **kwargs)
 
-    def scoped(fn, on: bool):
-        def wrapped(*args, **kwargs):
-            before, rounding["on"] = rounding["on"], on
-            try:
+    # jnp.dot, matmul, ... are jitted functions whose traces JAX caches by shapes and by its trace
+    # context, not by `rounding`: a product traced rounded in one scope would be reused unrounded
+    # in another of the same shapes. JAX's default matmul precision is part of that context (and
+    # does not change a CPU's float32 products), so each rounding state traces under its own tag
+    tag = {True: "tensorfloat32", False: "float32"}
+
+    def call(fn, on: bool, *args, **kwargs):
+        before, rounding["on"] = rounding["on"], on
+        try:
+            with jax.default_matmul_precision(tag[on]):
                 return fn(*args, **kwargs)
-            finally:
-                rounding["on"] = before
+        finally:
+            rounding["on"] = before
+
+    def scoped(fn, on: bool):
+        return lambda *args, **kwargs: call(fn, on, *args, **kwargs)
+
+    def merged(fn, rounded_fields: tuple[str, ...]):
+        """`fn` (returning `Sensors`) traced with and without rounding, `rounded_fields` taken
+        from the rounded one."""
+        def wrapped(*args, **kwargs):
+            rounded, exact = call(fn, True, *args, **kwargs), call(fn, False, *args, **kwargs)
+            return exact.replace(**{f: getattr(rounded, f) for f in rounded_fields})
 
         return wrapped
 
-    # (owner, attribute, rounding inside) of the functions whose products the scope sets apart
+    from pgf_mjx.env import Sensors
+
+    pursuer_sensors = tuple(f.name for f in dataclasses.fields(Sensors) if f.name not in EVADER_SENSORS)
+    # (owner, attribute, wrapper) of the functions whose products the scope sets apart
     patches = {
-        "all": [], "physics": [(physics, "integrate", True)], "other": [(physics, "integrate", False)],
-        "rays": [(PursuitEnv, "sense", True), (PursuitEnv, "static_rays", True)],
+        "all": [], "physics": [(physics, "integrate", lambda f: scoped(f, True))],
+        "other": [(physics, "integrate", lambda f: scoped(f, False))],
+        "rays": [(PursuitEnv, "sense", lambda f: scoped(f, True)), (PursuitEnv, "static_rays", lambda f: scoped(f, True))],
+        "evader_rays": [(PursuitEnv, "sense", lambda f: merged(f, EVADER_SENSORS))],
+        "pursuer_rays": [(PursuitEnv, "sense", lambda f: merged(f, pursuer_sensors)),
+                         (PursuitEnv, "static_rays", lambda f: scoped(f, True))],
     }[scope]
     originals = [(owner, name, getattr(owner, name)) for owner, name, _ in patches]
     dot_general.rounds_to_tf32 = True
     clear()
     lax_internal.dot_general = jax.lax.dot_general = dot_general
-    for owner, name, on in patches:
-        setattr(owner, name, scoped(getattr(owner, name), on))
+    for owner, name, wrap in patches:
+        setattr(owner, name, wrap(getattr(owner, name)))
     try:
-        yield
+        if patches:
+            with jax.default_matmul_precision(tag[rounding["on"]]):
+                yield
+        else:
+            yield
     finally:
         lax_internal.dot_general = jax.lax.dot_general = full
         for owner, name, fn in originals:
@@ -117,6 +149,8 @@ def tf32_words(scope: str | None) -> str:
     """How a title names the TF32 emulation of a run (`--tf32 SCOPE`)."""
     return {None: "", "all": ", TF32-rounded dot products", "physics": ", TF32-rounded dot products in the MJX substeps only",
             "rays": ", TF32-rounded dot products in the ray casts only",
+            "evader_rays": ", TF32-rounded dot products in the evader's rays only",
+            "pursuer_rays": ", TF32-rounded dot products in the pursuers' rays only",
             "other": ", TF32-rounded dot products outside the MJX substeps"}[scope]
 
 
@@ -175,7 +209,8 @@ def main(argv=None) -> None:
                    help="heading turns in radians, each run beside the un-nudged starts (e.g. 1e-6 1e-3)")
     p.add_argument("--tf32", nargs="?", const="all", default=None, choices=TF32_SCOPES, metavar="SCOPE",
                    help="round every float32 dot product's inputs to TF32 (CPU emulation of the GPU default); "
-                        "SCOPE physics: only inside the MJX substeps, rays: only in the ray casts, other: everywhere but the "
+                        "SCOPE physics: only inside the MJX substeps, rays: only in the ray casts (evader_rays / pursuer_rays: only the evader's / the pursuers'), "
+                        "other: everywhere but the "
                         "MJX substeps (default all)")
     p.add_argument("--out", required=True, help="folder for nudge.json and nudge.md")
     args = p.parse_args(argv)

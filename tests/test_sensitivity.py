@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import jax.numpy as jp
 import numpy as np
 import pytest
@@ -112,7 +113,7 @@ def test_tf32_scope_splits_the_physics_the_rays_and_the_rest(scope, rounded, mon
     m = {"physics": 43, "rays": 59, "other": 47, "all": 53}[scope]  # shapes of this case only
     fns = (lambda a, b: physics.integrate(a, b), lambda a, b: PursuitEnv.sense(None, a, b), jp.dot)  # looked up at call
     with sensitivity.tf32_dots(clear_caches=False, scope=scope):
-        got = tuple(_product(m, k, 3, fn) == 1.0 for k, fn in zip((3, 5, 7), fns))
+        got = tuple(_product(m, 3, 3, fn) == 1.0 for fn in fns)  # one shape: the traces must not be shared
     assert got == rounded
     assert _product(m, 9, 3, fns[0]) == exact and _product(m, 11, 3, fns[1]) == exact  # restored
     with pytest.raises(ValueError, match="scope must be one of"):
@@ -136,3 +137,22 @@ def test_tf32_dots_rounds_products_inside_the_block_only():
         with sensitivity.tf32_dots(clear_caches=False):
             raise ValueError("inside")
     assert _product(31, 37, 41, jp.dot) == exact  # restored after an error too
+
+
+@pytest.mark.parametrize("scope", ["evader_rays", "pursuer_rays"])
+def test_tf32_evader_and_pursuer_rays_split_the_sensors(scope, monkeypatch):
+    """`sense` is traced rounded and exact; the evader's fields come from one, the pursuers' from the
+    other (a stand-in `sense` whose every field is one product)."""
+    from pgf_mjx.env import PursuitEnv, Sensors
+
+    fields = [f.name for f in dataclasses.fields(Sensors)]
+    monkeypatch.setattr(PursuitEnv, "sense", lambda self, a, b: Sensors(**{f: jp.dot(a, b)[0, 0] for f in fields}))
+    m = {"evader_rays": 61, "pursuer_rays": 67}[scope]
+    with sensitivity.tf32_dots(clear_caches=False, scope=scope):
+        a = jp.full((m, 3), 1.0 + 2**-12, jp.float32)
+        got = PursuitEnv.sense(None, a, jp.eye(3, 3, dtype=jp.float32))
+        other = float(_product(m, 5, 3, jp.dot))
+    rounded = {f for f in fields if float(getattr(got, f)) == 1.0}
+    evader = set(sensitivity.EVADER_SENSORS)
+    assert rounded == (evader if scope == "evader_rays" else set(fields) - evader)
+    assert other == float(np.float32(1.0 + 2**-12))  # nothing else is rounded
