@@ -47,7 +47,7 @@ def round_to_tf32(x: Array) -> Array:
     return jax.lax.bitcast_convert_type(bits, jp.float32)
 
 
-TF32_SCOPES = ("all", "physics", "rays", "evader_rays", "pursuer_rays", "other")
+TF32_SCOPES = ("all", "physics", "rays", "evader_rays", "pursuer_rays", "fov_rays", "lidar_rays", "map_rays", "other")
 EVADER_SENSORS = ("evader_sees", "evader_clearance")  # the `Sensors` fields the evader reads
 
 
@@ -59,8 +59,9 @@ def tf32_dots(clear_caches: bool = True, scope: str = "all"):
     those of the ray casts (`PursuitEnv.sense`: lidars, line of sight, FOV, the evader's rays;
     `PursuitEnv.static_rays`: the belief map's rays), "evader_rays" only what the evader reads of
 them (`EVADER_SENSORS`: its perception and clearance rays; `sense` is then traced twice, rounded and
-not, and the fields combined), "pursuer_rays" all the other rays, "other" every product but the
-physics'. A function traced before the block would keep what it was traced with, so
+not, and the fields combined), "pursuer_rays" all the other rays, and of those "fov_rays" only
+the line of sight and FOV to the target, "lidar_rays" only the wall and teammate lidars, "map_rays"
+only the belief map's rays; "other" every product but the physics'. A function traced before the block would keep what it was traced with, so
     by default JAX's caches and the evaluator's compiled rollouts are dropped on entering and on
     leaving (`clear_caches=False` only for functions never traced before)."""
     import jax
@@ -125,6 +126,9 @@ physics'. A function traced before the block would keep what it was traced with,
         "evader_rays": [(PursuitEnv, "sense", lambda f: merged(f, EVADER_SENSORS))],
         "pursuer_rays": [(PursuitEnv, "sense", lambda f: merged(f, pursuer_sensors)),
                          (PursuitEnv, "static_rays", lambda f: scoped(f, True))],
+        "fov_rays": [(PursuitEnv, "sense", lambda f: merged(f, ("target_los", "target_visible")))],
+        "lidar_rays": [(PursuitEnv, "sense", lambda f: merged(f, ("wall_lidar", "mate_lidar")))],
+        "map_rays": [(PursuitEnv, "static_rays", lambda f: scoped(f, True))],
     }[scope]
     originals = [(owner, name, getattr(owner, name)) for owner, name, _ in patches]
     dot_general.rounds_to_tf32 = True
@@ -151,6 +155,9 @@ def tf32_words(scope: str | None) -> str:
             "rays": ", TF32-rounded dot products in the ray casts only",
             "evader_rays": ", TF32-rounded dot products in the evader's rays only",
             "pursuer_rays": ", TF32-rounded dot products in the pursuers' rays only",
+            "fov_rays": ", TF32-rounded dot products in the line-of-sight and FOV rays only",
+            "lidar_rays": ", TF32-rounded dot products in the lidar rays only",
+            "map_rays": ", TF32-rounded dot products in the belief map's rays only",
             "other": ", TF32-rounded dot products outside the MJX substeps"}[scope]
 
 
@@ -209,7 +216,8 @@ def main(argv=None) -> None:
                    help="heading turns in radians, each run beside the un-nudged starts (e.g. 1e-6 1e-3)")
     p.add_argument("--tf32", nargs="?", const="all", default=None, choices=TF32_SCOPES, metavar="SCOPE",
                    help="round every float32 dot product's inputs to TF32 (CPU emulation of the GPU default); "
-                        "SCOPE physics: only inside the MJX substeps, rays: only in the ray casts (evader_rays / pursuer_rays: only the evader's / the pursuers'), "
+                        "SCOPE physics: only inside the MJX substeps, rays: only in the ray casts (evader_rays / pursuer_rays: only the evader's / the pursuers'; "
+                        "fov_rays / lidar_rays / map_rays: only the pursuers' line of sight / lidars / belief-map rays), "
                         "other: everywhere but the "
                         "MJX substeps (default all)")
     p.add_argument("--out", required=True, help="folder for nudge.json and nudge.md")

@@ -139,7 +139,7 @@ def test_tf32_dots_rounds_products_inside_the_block_only():
     assert _product(31, 37, 41, jp.dot) == exact  # restored after an error too
 
 
-@pytest.mark.parametrize("scope", ["evader_rays", "pursuer_rays"])
+@pytest.mark.parametrize("scope", ["evader_rays", "pursuer_rays", "fov_rays", "lidar_rays"])
 def test_tf32_evader_and_pursuer_rays_split_the_sensors(scope, monkeypatch):
     """`sense` is traced rounded and exact; the evader's fields come from one, the pursuers' from the
     other (a stand-in `sense` whose every field is one product)."""
@@ -147,12 +147,25 @@ def test_tf32_evader_and_pursuer_rays_split_the_sensors(scope, monkeypatch):
 
     fields = [f.name for f in dataclasses.fields(Sensors)]
     monkeypatch.setattr(PursuitEnv, "sense", lambda self, a, b: Sensors(**{f: jp.dot(a, b)[0, 0] for f in fields}))
-    m = {"evader_rays": 61, "pursuer_rays": 67}[scope]
+    m = {"evader_rays": 61, "pursuer_rays": 67, "fov_rays": 71, "lidar_rays": 73}[scope]
     with sensitivity.tf32_dots(clear_caches=False, scope=scope):
         a = jp.full((m, 3), 1.0 + 2**-12, jp.float32)
         got = PursuitEnv.sense(None, a, jp.eye(3, 3, dtype=jp.float32))
         other = float(_product(m, 5, 3, jp.dot))
     rounded = {f for f in fields if float(getattr(got, f)) == 1.0}
     evader = set(sensitivity.EVADER_SENSORS)
-    assert rounded == (evader if scope == "evader_rays" else set(fields) - evader)
+    want = {"evader_rays": evader, "pursuer_rays": set(fields) - evader,
+            "fov_rays": {"target_los", "target_visible"}, "lidar_rays": {"wall_lidar", "mate_lidar"}}[scope]
+    assert rounded == want
     assert other == float(np.float32(1.0 + 2**-12))  # nothing else is rounded
+
+
+def test_tf32_map_rays_rounds_the_belief_map_rays_only(monkeypatch):
+    from pgf_mjx.env import PursuitEnv
+
+    monkeypatch.setattr(PursuitEnv, "static_rays", lambda self, a, b: jp.dot(a, b))
+    monkeypatch.setattr(PursuitEnv, "sense", lambda self, a, b: jp.dot(a, b))
+    with sensitivity.tf32_dots(clear_caches=False, scope="map_rays"):
+        got = [_product(79, 3, 3, fn) == 1.0 for fn in (lambda a, b: PursuitEnv.static_rays(None, a, b),
+                                                          lambda a, b: PursuitEnv.sense(None, a, b), jp.dot)]
+    assert got == [True, False, False]
