@@ -22,6 +22,7 @@ Markdown table.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import platform
@@ -34,6 +35,7 @@ import numpy as np
 
 from pgf_mjx import rule_eval
 from pgf_mjx.env import PursuitEnv, State
+from pgf_mjx.layout import FAMILIES
 
 
 def physics_pairs(env: PursuitEnv, before: State, action, after: State) -> dict[str, np.ndarray]:
@@ -125,10 +127,7 @@ def pid_rollout_pairs(size: int, envs: int, steps: int, seed: int, family: str =
 def run(size: int, envs: int, steps: int, seed: int, family: str, tf32: bool) -> dict:
     from pgf_mjx.sensitivity import tf32_dots
 
-    if tf32:
-        with tf32_dots():
-            env, pairs = pid_rollout_pairs(size, envs, steps, seed, family)
-    else:
+    with tf32_dots() if tf32 else contextlib.nullcontext():
         env, pairs = pid_rollout_pairs(size, envs, steps, seed, family)
     c_qpos, contact = c_reference(env, pairs)
     pos, yaw = errors(env, pairs, c_qpos)
@@ -159,7 +158,7 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--envs", type=int, default=16, help="episodes rolled out at once")
     ap.add_argument("--steps", type=int, default=128, help="control steps recorded per episode")
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--family", choices=("dense", "boulders"), default="dense")
+    ap.add_argument("--family", choices=list(FAMILIES), default="dense")
     ap.add_argument("--tf32", action="store_true", help="round every float32 dot product's inputs to TF32 (CPU emulation)")
     ap.add_argument("--out", type=Path, required=True, help="JSON file to write")
     args = ap.parse_args(argv)

@@ -47,32 +47,39 @@ def round_to_tf32(x: Array) -> Array:
     return jax.lax.bitcast_convert_type(bits, jp.float32)
 
 
-TF32_SCOPES = ("all", "physics", "rays", "evader_rays", "pursuer_rays", "fov_rays", "lidar_rays", "map_rays", "other")
+# `--tf32 SCOPE`: which float32 products are rounded, as a run's title names it
+TF32_SCOPES = {
+    "all": "",
+    "physics": " in the MJX substeps only",  # products traced inside `physics.integrate`
+    "rays": " in the ray casts only",  # `PursuitEnv.sense` (lidars, line of sight, FOV, the evader's rays) and `static_rays` (the belief map's)
+    "evader_rays": " in the evader's rays only",  # the `EVADER_SENSORS` of `sense`: its perception and clearance
+    "pursuer_rays": " in the pursuers' rays only",  # every other field of `sense`, and `static_rays`
+    "fov_rays": " in the line-of-sight and FOV rays only",  # `target_los`, `target_visible`
+    "lidar_rays": " in the lidar rays only",  # `wall_lidar`, `mate_lidar`
+    "map_rays": " in the belief map's rays only",  # `static_rays`
+    "other": " outside the MJX substeps",  # everything but `physics.integrate`
+}
 EVADER_SENSORS = ("evader_sees", "evader_clearance")  # the `Sensors` fields the evader reads
 
 
 @contextlib.contextmanager
 def tf32_dots(clear_caches: bool = True, scope: str = "all"):
     """Within the block, every `lax.dot_general` traced (jnp.dot, matmul, tensordot, flax's Dense;
-    MJX's products) rounds its float32 inputs to TF32 first. `scope` "physics" rounds only the
-    products traced inside `physics.integrate` (the MJX substeps of a control step), "rays" only
-    those of the ray casts (`PursuitEnv.sense`: lidars, line of sight, FOV, the evader's rays;
-    `PursuitEnv.static_rays`: the belief map's rays), "evader_rays" only what the evader reads of
-them (`EVADER_SENSORS`: its perception and clearance rays; `sense` is then traced twice, rounded and
-not, and the fields combined), "pursuer_rays" all the other rays, and of those "fov_rays" only
-the line of sight and FOV to the target, "lidar_rays" only the wall and teammate lidars, "map_rays"
-only the belief map's rays; "other" every product but the physics'. A function traced before the block would keep what it was traced with, so
-    by default JAX's caches and the evaluator's compiled rollouts are dropped on entering and on
+    MJX's products) rounds its float32 inputs to TF32 first; `scope` (a key of `TF32_SCOPES`)
+    restricts that to the products traced inside some functions. Where a scope takes only some
+    fields of `PursuitEnv.sense`, `sense` is traced twice, rounded and not, and the fields
+    combined. A function traced before the block would keep what it was traced with, so by
+    default JAX's caches and the evaluator's compiled rollouts are dropped on entering and on
     leaving (`clear_caches=False` only for functions never traced before)."""
     import jax
     import jax.numpy as jp
     from jax._src.lax import lax as lax_internal
 
     from pgf_mjx import evaluate, physics
-    from pgf_mjx.env import PursuitEnv
+    from pgf_mjx.env import PursuitEnv, Sensors
 
     if scope not in TF32_SCOPES:
-        raise ValueError(f"scope must be one of {TF32_SCOPES}, got {scope!r}")
+        raise ValueError(f"scope must be one of {tuple(TF32_SCOPES)}, got {scope!r}")
 
     def clear():
         if clear_caches:
@@ -115,8 +122,6 @@ only the belief map's rays; "other" every product but the physics'. A function t
 
         return wrapped
 
-    from pgf_mjx.env import Sensors
-
     pursuer_sensors = tuple(f.name for f in dataclasses.fields(Sensors) if f.name not in EVADER_SENSORS)
     # (owner, attribute, wrapper) of the functions whose products the scope sets apart
     patches = {
@@ -137,10 +142,7 @@ only the belief map's rays; "other" every product but the physics'. A function t
     for owner, name, wrap in patches:
         setattr(owner, name, wrap(getattr(owner, name)))
     try:
-        if patches:
-            with jax.default_matmul_precision(tag[rounding["on"]]):
-                yield
-        else:
+        with jax.default_matmul_precision(tag[rounding["on"]]) if patches else contextlib.nullcontext():
             yield
     finally:
         lax_internal.dot_general = jax.lax.dot_general = full
@@ -151,14 +153,7 @@ only the belief map's rays; "other" every product but the physics'. A function t
 
 def tf32_words(scope: str | None) -> str:
     """How a title names the TF32 emulation of a run (`--tf32 SCOPE`)."""
-    return {None: "", "all": ", TF32-rounded dot products", "physics": ", TF32-rounded dot products in the MJX substeps only",
-            "rays": ", TF32-rounded dot products in the ray casts only",
-            "evader_rays": ", TF32-rounded dot products in the evader's rays only",
-            "pursuer_rays": ", TF32-rounded dot products in the pursuers' rays only",
-            "fov_rays": ", TF32-rounded dot products in the line-of-sight and FOV rays only",
-            "lidar_rays": ", TF32-rounded dot products in the lidar rays only",
-            "map_rays": ", TF32-rounded dot products in the belief map's rays only",
-            "other": ", TF32-rounded dot products outside the MJX substeps"}[scope]
+    return "" if scope is None else f", TF32-rounded dot products{TF32_SCOPES[scope]}"
 
 
 def nudged_runs(evaluator, setup: tuple, nudges: list[float]) -> list[dict]:
@@ -214,12 +209,9 @@ def main(argv=None) -> None:
     p.add_argument("--policy", action="append", default=[], metavar="NAME=DIR")
     p.add_argument("--nudge", type=float, nargs="*", default=[], metavar="RAD",
                    help="heading turns in radians, each run beside the un-nudged starts (e.g. 1e-6 1e-3)")
-    p.add_argument("--tf32", nargs="?", const="all", default=None, choices=TF32_SCOPES, metavar="SCOPE",
-                   help="round every float32 dot product's inputs to TF32 (CPU emulation of the GPU default); "
-                        "SCOPE physics: only inside the MJX substeps, rays: only in the ray casts (evader_rays / pursuer_rays: only the evader's / the pursuers'; "
-                        "fov_rays / lidar_rays / map_rays: only the pursuers' line of sight / lidars / belief-map rays), "
-                        "other: everywhere but the "
-                        "MJX substeps (default all)")
+    p.add_argument("--tf32", nargs="?", const="all", default=None, choices=list(TF32_SCOPES), metavar="SCOPE",
+                   help="round float32 dot products' inputs to TF32 (CPU emulation of the GPU default): all of them "
+                        "(default), or only those " + ", ".join(f"{k}:{w.removesuffix(' only')}" for k, w in TF32_SCOPES.items() if k != "all"))
     p.add_argument("--out", required=True, help="folder for nudge.json and nudge.md")
     args = p.parse_args(argv)
     if any(not abs(n) < 3.2 for n in args.nudge):  # also refuses nan and inf
