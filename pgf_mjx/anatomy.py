@@ -216,7 +216,7 @@ def main(argv=None) -> None:
     args = p.parse_args(argv)
     policies = evaluate.parse_policies(p, args.policy)
     try:
-        evaluate.check_family(args.family, [args.size])
+        evaluate.check_family(args.family, [args.size], "--size")
         method_setup = setup(args.method, args.checkpoints, policies)
     except (ValueError, FileNotFoundError) as e:
         p.error(str(e))

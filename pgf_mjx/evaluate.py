@@ -65,11 +65,12 @@ METHODS: dict[str, Method] = {  # Table I's rows, in the paper's order
 }
 
 
-def check_family(family: str, sizes: list[int]) -> None:
-    """A ValueError when a layout family other than dense is asked for the fixed 10 m map."""
+def check_family(family: str, sizes: list[int], flag: str = "--sizes") -> None:
+    """A ValueError when a layout family other than dense is asked for the fixed 10 m map; the
+    message names the command's size option, `flag` ("--sizes" for a list, "--size" for one)."""
     if family != "dense" and 10 in sizes:
-        raise ValueError(f"the {family} family has 15 and 20 m layouts only (10x10 is the one fixed training map): "
-                         "drop 10 from --sizes")
+        fix = "drop 10 from --sizes" if flag == "--sizes" else f"use {flag} 15 or 20"
+        raise ValueError(f"the {family} family has 15 and 20 m layouts only (10x10 is the one fixed training map): {fix}")
 
 
 def resolve(names: list[str], extra=()) -> list[str]:

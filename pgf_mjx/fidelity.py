@@ -33,7 +33,7 @@ import jax.numpy as jp
 import mujoco
 import numpy as np
 
-from pgf_mjx import rule_eval
+from pgf_mjx import evaluate, rule_eval
 from pgf_mjx.env import PursuitEnv, State
 from pgf_mjx.layout import FAMILIES
 
@@ -164,8 +164,10 @@ def main(argv: list[str] | None = None) -> None:
     args = ap.parse_args(argv)
     if args.envs < 1 or args.steps < 1:
         ap.error(f"--envs and --steps must be >= 1, got {args.envs} and {args.steps}")
-    if args.family == "boulders" and args.size == 10:
-        ap.error("--family boulders has no 10x10 layouts (the 10x10 map is the training map); use --size 15 or 20")
+    try:
+        evaluate.check_family(args.family, [args.size], "--size")
+    except ValueError as e:
+        ap.error(str(e))
     result = run(args.size, args.envs, args.steps, args.seed, args.family, args.tf32)
     result.update(
         **rule_eval.device_meta(), host=platform.node(), jax=jax.__version__, mujoco=mujoco.__version__,

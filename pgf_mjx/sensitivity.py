@@ -221,7 +221,7 @@ def main(argv=None) -> None:
         p.error("--method takes one method (not all)")
     try:
         (method,) = evaluate.resolve([args.method], policies)
-        evaluate.check_family(args.family, [args.size])
+        evaluate.check_family(args.family, [args.size], "--size")
         setup = evaluate.method_setup(method, args.checkpoints, policies)
     except (ValueError, FileNotFoundError) as e:
         p.error(str(e))

@@ -71,7 +71,7 @@ def test_summary_and_markdown():
 
 @pytest.mark.parametrize("argv, message", [
     (["--envs", "0"], "--envs and --steps must be >= 1"),
-    (["--family", "boulders", "--size", "10"], "no 10x10 layouts"),
+    (["--family", "boulders", "--size", "10"], "use --size 15 or 20"),
     ([], "--out"),
 ])
 def test_cli_errors(argv, message, capsys, tmp_path):

@@ -66,7 +66,7 @@ def test_nudged_runs_restore_the_starts_when_a_run_fails():
     (["--nudge", "4", "--out", "x"], "small heading turns"),
     (["--method", "all", "--nudge", "1e-6", "--out", "x"], "one method"),
     (["--method", "pgf", "--nudge", "1e-6", "--out", "x"], "unknown method"),
-    (["--size", "10", "--family", "boulders", "--nudge", "1e-6", "--out", "x"], "boulders"),
+    (["--size", "10", "--family", "boulders", "--nudge", "1e-6", "--out", "x"], "use --size 15 or 20"),
     (["--method", "pgf_mappo", "--checkpoints", "/nonexistent", "--nudge", "1e-6", "--out", "x"], "/nonexistent"),
     (["--nudge", "1e-6"], "--out"),
 ])
