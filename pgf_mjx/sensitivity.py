@@ -9,6 +9,8 @@ Runs the method on `evaluate`'s starts (same layouts, spawns, evader keys and --
 heading turned by NUDGE radians, and pairs each nudged run with the un-nudged one episode by
 episode (`evaluate.pair_counts`). On one device this is the spread that changes of the size of a
 float32 rounding give: read differences between devices (other rounding, same starts) against it.
+With two nudges or more, the table ends with the spread of SR over the runs (`spread`) beside the
+binomial standard deviation of one run.
 `--tf32` runs everything with the inputs of every float32 dot product rounded to TF32's 10-bit
 mantissa (`tf32_dots`; `--tf32 physics` only those of the MJX substeps, `--tf32 rays` only those of
 the ray casts, `--tf32 other` all but the MJX substeps': ray casts, the layer, the policy): a CPU emulation of the reduced precision JAX uses by default for float32
@@ -180,6 +182,27 @@ def nudged_runs(evaluator, setup: tuple, nudges: list[float]) -> list[dict]:
     return rows
 
 
+def spread(rows: list[dict]) -> dict:
+    """How the capture rate varies over the runs of `rows` (the un-nudged run and every nudge):
+    mean and sample standard deviation of SR, against the standard deviation one run of that many
+    episodes would have if each were an independent draw at the mean SR (binomial); and how many
+    episodes were captured in every run, in none, in some. Where the nudges scramble which
+    episodes are captured, the runs are resamples, and a spread at the binomial figure says any
+    one run's SR is one such draw."""
+    import numpy as np
+
+    if len(rows) < 2:
+        raise ValueError(f"a spread needs at least 2 runs, got {len(rows)}")
+    sr = np.array([r["sr"] for r in rows])
+    captured = np.array([r["captured"] for r in rows], bool)  # (runs, episodes)
+    episodes = captured.shape[1]
+    mean = float(sr.mean())
+    return {"runs": len(rows), "episodes": episodes, "sr_mean": mean, "sr_sd": float(sr.std(ddof=1)),
+            "binomial_sd": float(np.sqrt(mean * (1 - mean) / episodes)),
+            "captured_in_every_run": int(captured.all(0).sum()), "captured_in_none": int((~captured).all(0).sum()),
+            "captured_in_some": int((captured.any(0) & ~captured.all(0)).sum())}
+
+
 def markdown(rows: list[dict], title: str) -> str:
     from pgf_mjx.rule_eval import sr_steps_cells
 
@@ -189,6 +212,12 @@ def markdown(rows: list[dict], title: str) -> str:
         p = r["paired_with_unnudged"]
         lines.append(f"| {r['nudge_rad']:g} | {sr_steps_cells(r)} "
                      f"| {p['both']} / {p['only_reference']} / {p['only_method']} / {p['neither']} | {p['mcnemar_p']:.3g} |")
+    if len(rows) >= 3:
+        sp = spread(rows)
+        lines += ["", f"Over the {sp['runs']} runs: SR {100 * sp['sr_mean']:.1f}% on average, standard deviation "
+                      f"{100 * sp['sr_sd']:.1f} points (one run's binomial standard deviation at that SR: "
+                      f"{100 * sp['binomial_sd']:.1f}); episodes captured in every run / in some / in none: "
+                      f"{sp['captured_in_every_run']} / {sp['captured_in_some']} / {sp['captured_in_none']}."]
     return "\n".join(lines) + "\n"
 
 
@@ -236,7 +265,8 @@ def main(argv=None) -> None:
              f"seed {args.seed}, start headings turned ({device}{tf32_words(args.tf32)})")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    (out / "nudge.json").write_text(json.dumps({**meta, "args": vars(args), "rows": rows}, indent=1))
+    extra = {"spread": spread(rows)} if len(rows) >= 3 else {}
+    (out / "nudge.json").write_text(json.dumps({**meta, "args": vars(args), "rows": rows, **extra}, indent=1))
     table = markdown(rows, title)
     (out / "nudge.md").write_text(table)
     print(table)

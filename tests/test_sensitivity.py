@@ -45,6 +45,9 @@ def test_nudged_runs_pair_each_nudge_with_the_unnudged_run_and_restore_the_start
     for r in rows:
         p = r["paired_with_unnudged"]
         assert p["episodes"] == 3 and p["both"] + p["only_method"] == round(3 * r["sr"])
+    md = sensitivity.markdown(rows, "title")
+    assert f"Over the 3 runs: SR {100 * sensitivity.spread(rows)['sr_mean']:.1f}% on average" in md
+    assert "Over the" not in sensitivity.markdown(rows[:2], "title")  # two runs: no spread line
 
 
 def test_nudged_runs_restore_the_starts_when_a_run_fails():
@@ -169,3 +172,15 @@ def test_tf32_map_rays_rounds_the_belief_map_rays_only(monkeypatch):
         got = [_product(79, 3, 3, fn) == 1.0 for fn in (lambda a, b: PursuitEnv.static_rays(None, a, b),
                                                           lambda a, b: PursuitEnv.sense(None, a, b), jp.dot)]
     assert got == [True, False, False]
+
+
+def test_spread_of_hand_made_runs():
+    # 4 episodes, 3 runs: SR 0.25, 0.5, 0.75; episode 0 always captured, 3 never, 1 and 2 sometimes
+    runs = [[True, False, False, False], [True, True, False, False], [True, True, True, False]]
+    rows = [{"sr": sum(c) / 4, "captured": c} for c in runs]
+    sp = sensitivity.spread(rows)
+    assert sp["runs"] == 3 and sp["episodes"] == 4
+    np.testing.assert_allclose([sp["sr_mean"], sp["sr_sd"], sp["binomial_sd"]], [0.5, 0.25, np.sqrt(0.25 / 4)])
+    assert (sp["captured_in_every_run"], sp["captured_in_some"], sp["captured_in_none"]) == (1, 2, 1)
+    with pytest.raises(ValueError, match="at least 2 runs"):
+        sensitivity.spread(rows[:1])
