@@ -221,6 +221,14 @@ def markdown(rows: list[dict], title: str) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _is_float(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
 def main(argv=None) -> None:
     from pgf_mjx import evaluate, rule_eval
     from pgf_mjx.layout import FAMILIES
@@ -237,12 +245,16 @@ def main(argv=None) -> None:
     p.add_argument("--checkpoints", default="checkpoints")
     p.add_argument("--policy", action="append", default=[], metavar="NAME=DIR")
     p.add_argument("--nudge", type=float, nargs="*", default=[], metavar="RAD",
-                   help="heading turns in radians, each run beside the un-nudged starts (e.g. 1e-6 1e-3)")
+                   help="heading turns in radians, each run beside the un-nudged starts (e.g. 1e-6 1e-3 -0.001)")
     p.add_argument("--tf32", nargs="?", const="all", default=None, choices=list(TF32_SCOPES), metavar="SCOPE",
                    help="round float32 dot products' inputs to TF32 (CPU emulation of the GPU default): all of them "
                         "(default), or only those " + ", ".join(f"{k}:{w.removesuffix(' only')}" for k, w in TF32_SCOPES.items() if k != "all"))
     p.add_argument("--out", required=True, help="folder for nudge.json and nudge.md")
-    args = p.parse_args(argv)
+    args, extra = p.parse_known_args(argv)
+    if extra:
+        if all(_is_float(x) for x in extra):  # argparse takes "-1e-3" for an option, not a number
+            p.error(f"write negative --nudge turns as decimals (e.g. -0.001), not {' '.join(extra)}")
+        p.error(f"unrecognized arguments: {' '.join(extra)}")
     if any(not abs(n) < 3.2 for n in args.nudge):  # also refuses nan and inf
         p.error(f"--nudge takes small heading turns in radians (|RAD| < 3.2), got {args.nudge}")
     policies = evaluate.parse_policies(p, args.policy)

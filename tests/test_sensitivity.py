@@ -72,6 +72,8 @@ def test_nudged_runs_restore_the_starts_when_a_run_fails():
     (["--size", "10", "--family", "boulders", "--nudge", "1e-6", "--out", "x"], "use --size 15 or 20"),
     (["--method", "pgf_mappo", "--checkpoints", "/nonexistent", "--nudge", "1e-6", "--out", "x"], "/nonexistent"),
     (["--nudge", "1e-6"], "--out"),
+    (["--nudge", "1e-3", "-1e-3", "--out", "x"], "write negative --nudge turns as decimals (e.g. -0.001)"),
+    (["--nudge", "1e-3", "--bogus", "--out", "x"], "unrecognized arguments: --bogus"),
 ])
 def test_bad_arguments_are_clear_errors(argv, says, monkeypatch, capsys):
     monkeypatch.setattr(sensitivity, "nudged_runs", lambda *a, **k: pytest.fail("ran despite bad arguments"))
