@@ -38,6 +38,8 @@ runs[1].append(("starts as they are", "tf32_scopes_pid_20_s1/pid_full", "A", row
 runs[1] += nudge_runs("heading_nudge_pid_20_s1", "B")
 for f in sorted((S / "ray_noise_pid_20_s1").glob("*_*.json")):
     d = json.loads(f.read_text())
+    if d.get("hit_nudge", 0.01) != 0.01:
+        continue  # the runs with another belief.HIT_NUDGE (hit0.1_*) are not of the default layer
     runs[1].append(("ray noise", f"ray_noise_pid_20_s1/{f.name} ({d['variant']})", "B", d["captured"]))
 for scope in ("all", "physics", "rays", "lidar_rays", "map_rays", "evader_rays"):
     # left out: other, pursuer_rays (the same or nearly the same outcomes as rays), fov_rays (as full precision)
