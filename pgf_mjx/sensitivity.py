@@ -182,6 +182,9 @@ def nudged_runs(evaluator, setup: tuple, nudges: list[float]) -> list[dict]:
     return rows
 
 
+SPREAD_MIN_RUNS = 3  # the un-nudged run and two nudges: the table and the JSON show the spread from here
+
+
 def spread(rows: list[dict]) -> dict:
     """How the capture rate varies over the runs of `rows` (the un-nudged run and every nudge):
     mean and sample standard deviation of SR, against the standard deviation one run of that many
@@ -212,7 +215,7 @@ def markdown(rows: list[dict], title: str) -> str:
         p = r["paired_with_unnudged"]
         lines.append(f"| {r['nudge_rad']:g} | {sr_steps_cells(r)} "
                      f"| {p['both']} / {p['only_reference']} / {p['only_method']} / {p['neither']} | {p['mcnemar_p']:.3g} |")
-    if len(rows) >= 3:
+    if len(rows) >= SPREAD_MIN_RUNS:
         sp = spread(rows)
         lines += ["", f"Over the {sp['runs']} runs: SR {100 * sp['sr_mean']:.1f}% on average, standard deviation "
                       f"{100 * sp['sr_sd']:.1f} points (one run's binomial standard deviation at that SR: "
@@ -250,11 +253,11 @@ def main(argv=None) -> None:
                    help="round float32 dot products' inputs to TF32 (CPU emulation of the GPU default): all of them "
                         "(default), or only those " + ", ".join(f"{k}:{w.removesuffix(' only')}" for k, w in TF32_SCOPES.items() if k != "all"))
     p.add_argument("--out", required=True, help="folder for nudge.json and nudge.md")
-    args, extra = p.parse_known_args(argv)
-    if extra:
-        if all(_is_float(x) for x in extra):  # argparse takes "-1e-3" for an option, not a number
-            p.error(f"write negative --nudge turns as decimals (e.g. -0.001), not {' '.join(extra)}")
-        p.error(f"unrecognized arguments: {' '.join(extra)}")
+    args, unknown = p.parse_known_args(argv)
+    if unknown:
+        if all(_is_float(x) for x in unknown):  # argparse takes "-1e-3" for an option, not a number
+            p.error(f"write negative --nudge turns as decimals (e.g. -0.001), not {' '.join(unknown)}")
+        p.error(f"unrecognized arguments: {' '.join(unknown)}")
     if any(not abs(n) < 3.2 for n in args.nudge):  # also refuses nan and inf
         p.error(f"--nudge takes small heading turns in radians (|RAD| < 3.2), got {args.nudge}")
     policies = evaluate.parse_policies(p, args.policy)
@@ -277,7 +280,7 @@ def main(argv=None) -> None:
              f"seed {args.seed}, start headings turned ({device}{tf32_words(args.tf32)})")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    extra = {"spread": spread(rows)} if len(rows) >= 3 else {}
+    extra = {"spread": spread(rows)} if len(rows) >= SPREAD_MIN_RUNS else {}
     (out / "nudge.json").write_text(json.dumps({**meta, "args": vars(args), "rows": rows, **extra}, indent=1))
     table = markdown(rows, title)
     (out / "nudge.md").write_text(table)

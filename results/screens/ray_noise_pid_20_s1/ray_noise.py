@@ -40,20 +40,13 @@ def patch(kind: str, value: float):
             d = _static(self, layout_index, pose, n_rays)
             return jp.clip(d + value * jax.random.normal(pose_key(pose), d.shape), 0.0, self.cfg.lidar_range)
         PursuitEnv.static_rays = static_rays
-    elif kind == "gross_map":
+    elif kind in ("gross_map", "short_map", "long_map"):
         def static_rays(self, layout_index, pose, n_rays):
             d = _static(self, layout_index, pose, n_rays)
             k1, k2 = jax.random.split(pose_key(pose))
             bad = jax.random.uniform(k1, d.shape) < value
-            return jp.where(bad, jax.random.uniform(k2, d.shape) * self.cfg.lidar_range, d)
-        PursuitEnv.static_rays = static_rays
-    elif kind in ("short_map", "long_map"):
-        def static_rays(self, layout_index, pose, n_rays):
-            d = _static(self, layout_index, pose, n_rays)
-            k1, k2 = jax.random.split(pose_key(pose))
-            bad = jax.random.uniform(k1, d.shape) < value
-            u = jax.random.uniform(k2, d.shape)
-            wrong = u * d if kind == "short_map" else d + u * (self.cfg.lidar_range - d)
+            u, top = jax.random.uniform(k2, d.shape), self.cfg.lidar_range
+            wrong = {"gross_map": u * top, "short_map": u * d, "long_map": d + u * (top - d)}[kind]
             return jp.where(bad, wrong, d)
         PursuitEnv.static_rays = static_rays
     elif kind == "gauss_lidar":

@@ -60,9 +60,9 @@ for name, a, b in (("wall lidar (8)", wall, wall_t), ("map rays (32)", rays, ray
     big = d > 0.1
     print(f"  of those above 0.1 m: full < tf32 {np.mean(a[big] < b[big]):.1%}; full at range {np.mean(a[big] >= 9.999):.1%}, "
           f"tf32 at range {np.mean(b[big] >= 9.999):.1%}; full < 1 m {np.mean(a[big] < 1):.1%}, tf32 < 1 m {np.mean(b[big] < 1):.1%}")
-ahead = lambda w: np.min(w[..., [0, 1, 7]], axis=-1)  # noqa: E731
-sa, sb = np.clip(ahead(wall) / 0.6, 0.3, 1), np.clip(ahead(wall_t) / 0.6, 0.3, 1)
+g = pid.PIDGains()
+ahead = lambda w: np.min(w[..., [0, 1, -1]], axis=-1)  # noqa: E731  (the rays pid_action slows down on)
+sa, sb = (np.clip(ahead(w) / g.slow_distance, g.min_slow_speed, 1) for w in (wall, wall_t))
 ds = np.abs(sa - sb)
-print(f"PID slow-down factor (ahead rays < 0.6 m): differs by > 0.01 in {(ds > 0.01).mean():.4%} of pursuer-steps, "
+print(f"PID slow-down factor (ahead rays < {g.slow_distance} m): differs by > 0.01 in {(ds > 0.01).mean():.4%} of pursuer-steps, "
       f"> 0.1 in {(ds > 0.1).mean():.4%}; slowed at all: full {(sa < 1).mean():.2%}, tf32 {(sb < 1).mean():.2%}")
-np.savez_compressed("/tmp/rays.npz", wall=wall, wall_t=wall_t, lay=np.asarray(L), pose=np.asarray(P))
