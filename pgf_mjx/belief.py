@@ -12,6 +12,16 @@ Evidence forms a lattice, unknown < free < occupied, and every update is an elem
   saw it free and none occupied, unknown otherwise.
 Max is order-independent, so rays of one step (and agents of one team) need no sequencing.
 
+Sticky occupancy trusts every hit: one false return (dust, a reflection, a no-return read as a
+range just short of the maximum) marks a free cell occupied for good. A sensor that reports its
+no-returns as ranges fills the map with phantom obstacles that A* plans around (the README's
+ray-noise screen: about 1,900 per 20x20 episode, and PID captures 27.5% against 46.5% with
+log-odds); Gaussian range noise and rare short spurious returns did not cost it captures there.
+`init_belief(..., odds=True)` keeps an int8 log-odds count per cell instead (the occupancy grid of
+Thrun, Burgard and Fox's Probabilistic Robotics, with integer weights): a step's hit adds
+`odds_hit`, a step's free pass subtracts 1, the count is clipped to [-odds_cap, odds_cap], and a
+known cell is occupied while its count is > 0. Sums commute, so this is order-independent too.
+
 Two kinds of seeing, kept apart:
 - the belief maps come from the lidar rays alone (exact hits and free segments);
 - `observed` (coverage: "has the team searched this cell for the target") comes from the
@@ -25,7 +35,7 @@ import math
 import jax
 import jax.numpy as jp
 from flax import struct
-from jaxtyping import Array, Bool, Float, Int8
+from jaxtyping import Array, Bool, Float, Int, Int8
 
 from pgf_mjx.grid import cell_index, cell_of, offsets_to_centres  # noqa: F401  (cell_of is part of this module's API)
 
@@ -49,6 +59,8 @@ class BeliefState:
             step, multiplied by `decay` on every step they are not sensed; 0 never sensed.
         observed: (h, w) bool, cells the team has ever had in its target-detection FOV.
         res: cell side, metres (static).
+        odds: (n, h, w) int8 log-odds counts of the occupancy grid (with fused maps every agent's
+            is the team's); None for sticky occupancy (see the module docstring).
     """
 
     belief: Int8[Array, "n h w"]
@@ -56,6 +68,7 @@ class BeliefState:
     confidence: Float[Array, "n h w"]
     observed: Bool[Array, "h w"]
     res: float = struct.field(pytree_node=False)
+    odds: Int8[Array, "n h w"] | None = None
 
 
 def grid_shape(arena_size: float, res: float) -> tuple[int, int]:
@@ -65,8 +78,9 @@ def grid_shape(arena_size: float, res: float) -> tuple[int, int]:
     return n, n
 
 
-def init_belief(n_agents: int, arena_size: float, res: float) -> BeliefState:
-    """Everything unknown, nothing observed, zero confidence."""
+def init_belief(n_agents: int, arena_size: float, res: float, odds: bool = False) -> BeliefState:
+    """Everything unknown, nothing observed, zero confidence; with `odds`, log-odds occupancy
+    (zero counts) instead of sticky occupancy."""
     shape = grid_shape(arena_size, res)
     return BeliefState(
         belief=jp.full((n_agents, *shape), UNKNOWN, jp.int8),
@@ -74,7 +88,27 @@ def init_belief(n_agents: int, arena_size: float, res: float) -> BeliefState:
         confidence=jp.zeros((n_agents, *shape), jp.float32),
         observed=jp.zeros(shape, bool),
         res=float(res),
+        odds=jp.zeros((n_agents, *shape), jp.int8) if odds else None,
     )
+
+
+def check_odds(odds_hit: int, odds_cap: int) -> None:
+    """Raise ValueError unless 1 <= odds_hit <= odds_cap <= 127 (int8 counts)."""
+    if not 1 <= odds_hit <= odds_cap <= 127:
+        raise ValueError(
+            f"log-odds occupancy needs 1 <= odds_hit <= odds_cap <= 127 (int8 counts), got odds_hit={odds_hit}, odds_cap={odds_cap}"
+        )
+
+
+def odds_delta(evidence: Int8[Array, "... h w"], odds_hit: int) -> Int[Array, "... h w"]:
+    """One step's change of the log-odds counts from its evidence (`ray_evidence` values):
+    + odds_hit on occupied, - 1 on free, 0 on unknown."""
+    return jp.where(evidence == OCCUPIED, odds_hit, jp.where(evidence == FREE, -1, 0)).astype(jp.int32)
+
+
+def odds_step(odds: Int8[Array, "... h w"], delta: Int[Array, "... h w"], odds_cap: int) -> Int8[Array, "... h w"]:
+    """Counts `odds` + `delta`, clipped to [-odds_cap, odds_cap]."""
+    return jp.clip(odds.astype(jp.int32) + delta, -odds_cap, odds_cap).astype(jp.int8)
 
 
 def n_ray_samples(max_range: float, res: float) -> int:
@@ -95,6 +129,7 @@ def ray_evidence(
     distances: Float[Array, " k"],
     max_range: float,
     n_samples: int | None = None,
+    hit_margin: float = 0.0,
 ) -> Int8[Array, "h w"]:
     """What one robot's rays say about each cell: -1 nothing, 0 free, 1 occupied.
 
@@ -113,6 +148,10 @@ def ray_evidence(
         distances: (k,) measured distances, metres, clipped to [0, max_range].
         max_range: lidar range (static: it sets the sample count).
         n_samples: samples per ray; default `n_ray_samples(max_range, res)`.
+        hit_margin: metres (static, >= 0); > 0 also marks occupied the cell of the point this far
+            before each hit along its ray (clipped at the origin), so a surface within the margin of
+            a cell boundary marks the cell in front of it too: a sub-cell inflation of what the
+            rays hit. 0: only the hit's cell.
 
     Returns:
         (h, w) int8 evidence grid.
@@ -122,11 +161,14 @@ def ray_evidence(
     hit = d < max_range
     t = d[:, None] * jp.linspace(0.0, 1.0, n, dtype=jp.float32)[None]  # (k, n)
     t = t.at[:, -1].add(jp.where(hit, HIT_NUDGE * res, 0.0))
+    if hit_margin > 0:  # one more sample per ray, occupied like the hit (a free sample of a no-hit ray)
+        t = jp.concatenate([t[:, :-1], jp.maximum(d - hit_margin, 0.0)[:, None], t[:, -1:]], axis=1)
+        n += 1
     direction = jp.stack([jp.cos(angles), jp.sin(angles)], axis=-1)  # (k, 2)
     row, col = cell_index(origin_xy + t[..., None] * direction[:, None, :], res)  # (k, n) each
-    # Only the last sample is the hit; the max-scatter lets it win over the free samples that
-    # fall in its cell before it (and over other rays crossing that cell).
-    last = jp.arange(n) == n - 1
+    # Only the last sample is the hit (and, with a margin, the one before it); the max-scatter lets
+    # it win over the free samples that fall in its cell before it (and over other rays crossing it).
+    last = jp.arange(n) >= (n - 2 if hit_margin > 0 else n - 1)
     value = jp.where(hit[:, None] & last[None], OCCUPIED, FREE).astype(jp.int8)
     inside = (row >= 0) & (row < shape[0]) & (col >= 0) & (col < shape[1])
     # Negative indices wrap around under `.at[]`, so outside samples get a row past the end,
@@ -146,19 +188,20 @@ def ray_update(
     max_range: float,
     res: float,
     n_samples: int | None = None,
+    hit_margin: float = 0.0,
 ) -> Int8[Array, "h w"]:
     """`belief_map` after one robot's rays (see `ray_evidence`): cells along a ray become free
     unless already occupied (occupied is sticky), hit cells become occupied.
 
     Args:
         belief_map: (h, w) int8 map.
-        origin_xy, angles, distances, max_range, n_samples: as in `ray_evidence`.
+        origin_xy, angles, distances, max_range, n_samples, hit_margin: as in `ray_evidence`.
         res: cell side, metres.
 
     Returns:
         (h, w) int8 updated map.
     """
-    evidence = ray_evidence(belief_map.shape, res, origin_xy, angles, distances, max_range, n_samples)
+    evidence = ray_evidence(belief_map.shape, res, origin_xy, angles, distances, max_range, n_samples, hit_margin)
     return jp.maximum(belief_map, evidence)
 
 
@@ -242,6 +285,9 @@ def update(
     fov_free: bool = False,
     n_samples: int | None = None,
     with_seen: bool = False,
+    odds_hit: int = 2,
+    odds_cap: int = 8,
+    hit_margin: float = 0.0,
 ) -> BeliefState | tuple[BeliefState, Bool[Array, "n h w"]]:
     """One sensing step of the whole team.
 
@@ -266,6 +312,11 @@ def update(
         fov_free: also mark the FOV cells free in the maps (`fov_update`); static.
         n_samples: samples per lidar ray; default `n_ray_samples(max_range, state.res)`.
         with_seen: also return each agent's FOV mask of this step (static).
+        odds_hit, odds_cap: log-odds weights (static; used only when `state.odds` is set): a hit
+            adds odds_hit, a free pass subtracts 1, counts stay in [-odds_cap, odds_cap]. With
+            `fused` the agents' evidence of a step adds up on the one shared count; the FOV
+            (with `fov_free`) only makes unknown cells known, never changes a count.
+        hit_margin: as in `ray_evidence` (static).
 
     Returns:
         The updated `BeliefState`; with `with_seen`, also the (n, h, w) per-agent FOV masks.
@@ -274,16 +325,30 @@ def update(
     res = state.res
     angles = heading[:, None] + ray_body_angles(wall_lidar.shape[1])[None]
     evidence = jax.vmap(
-        lambda p, a, d: ray_evidence(shape, res, p, a, d, max_range, n_samples)
+        lambda p, a, d: ray_evidence(shape, res, p, a, d, max_range, n_samples, hit_margin)
     )(xy, angles, wall_lidar)
     fov_rays = wall_lidar if fov_lidar is None else fov_lidar
     seen_fov = jax.vmap(
         lambda p, h, d: fov_mask(shape, res, p, h, r_fov, d, fov_half_angle)
     )(xy, heading, fov_rays)
 
-    belief = jp.maximum(state.belief, evidence)
-    if fov_free:
-        belief = jp.maximum(belief, jp.where(seen_fov, FREE, UNKNOWN).astype(jp.int8))
+    odds = state.odds
+    if odds is None:
+        belief = jp.maximum(state.belief, evidence)
+        if fov_free:
+            belief = jp.maximum(belief, jp.where(seen_fov, FREE, UNKNOWN).astype(jp.int8))
+    else:
+        check_odds(odds_hit, odds_cap)
+        known = (state.belief != UNKNOWN) | (evidence != UNKNOWN)
+        if fov_free:
+            known = known | seen_fov
+        delta = odds_delta(evidence, odds_hit)
+        if fused:
+            odds = jp.broadcast_to(odds_step(odds[0], jp.sum(delta, axis=0), odds_cap), odds.shape)
+            known = jp.broadcast_to(jp.any(known, axis=0), known.shape)
+        else:
+            odds = odds_step(odds, delta, odds_cap)
+        belief = jp.where(known, jp.where(odds > 0, OCCUPIED, FREE), UNKNOWN).astype(jp.int8)
     team = jp.max(belief, axis=0)
     sensed = (evidence != UNKNOWN) | seen_fov
     confidence = jp.where(sensed, 1.0, decay * state.confidence).astype(jp.float32)
@@ -295,6 +360,7 @@ def update(
         team=team,
         confidence=confidence,
         observed=state.observed | jp.any(seen_fov, axis=0),
+        odds=odds,
     )
     return (new, seen_fov) if with_seen else new
 

@@ -106,3 +106,32 @@ def towards(a: Float[Array, "k 2"], b: Float[Array, "k 2"]) -> Float[Array, "k 3
     delta = b - a
     unit = delta / jp.maximum(jp.linalg.norm(delta, axis=-1), 1e-9)[:, None]
     return jp.concatenate([unit, jp.zeros_like(unit[:, :1])], axis=-1)
+
+
+def noisy_ranges(
+    key: jax.Array, distances: Float[Array, "*batch k"], max_range: float, sigma: float = 0.0, spurious: float = 0.0
+) -> Float[Array, "*batch k"]:
+    """A simple range-sensor error model on exact distances (`static_distance`, capped at `max_range`).
+
+    - Every return (a distance < max_range) gets Gaussian noise of `sigma` metres, clipped to
+      [0, max_range]; a return pushed to the range reads as none. A ray with no return stays at the
+      range: the sensor flags no-returns, it does not measure them.
+    - Each ray, with probability `spurious`, returns instead at a distance uniform in [0, d) for
+      true distance d (dust, a reflection, a robot's own mount: something before the surface). A
+      spurious return on a no-return ray is a hit in free space.
+
+    Args:
+        key: PRNG key of this call's noise.
+        distances: exact ray distances, metres, in [0, max_range].
+        max_range: the range that marks no return, metres.
+        sigma: Gaussian range noise on returns, metres (>= 0).
+        spurious: per-ray probability of a spurious return, in [0, 1].
+
+    Returns:
+        The measured distances, same shape, in [0, max_range].
+    """
+    k_noise, k_bad, k_where = jax.random.split(key, 3)
+    hit = distances < max_range
+    d = jp.where(hit, jp.clip(distances + sigma * jax.random.normal(k_noise, distances.shape), 0.0, max_range), distances)
+    bad = jax.random.uniform(k_bad, distances.shape) < spurious
+    return jp.where(bad, jax.random.uniform(k_where, distances.shape) * distances, d)

@@ -50,7 +50,7 @@ import numpy as np
 from flax import struct
 from jaxtyping import Array, Bool, Float, Int
 
-from pgf_mjx import astar, belief, curriculum, frontier, hfsm, layout, observation, reward
+from pgf_mjx import astar, belief, curriculum, frontier, hfsm, layout, lidar, observation, reward
 from pgf_mjx.batching import fold_vmaps
 from pgf_mjx.config import _checked
 from pgf_mjx.env import PursuitEnv, State
@@ -119,6 +119,19 @@ class PGFConfig:
     sweep_clearance: int = 2  # cells: sweep targets keep this far from occupied cells  # Local Sweep covers the unobserved cells this close to the locked goal
     map_rays: int = 32  # static rays per pursuer for the belief map and FOV occlusion (0: the 8 lidar rays)
     fov_free: bool = True  # the FOV disc marks cells free in the maps
+    # metres: a map ray's hit also marks occupied the cell of the point this far before it (a
+    # sub-cell inflation; `belief.ray_evidence`); 0: the hit's cell alone
+    hit_margin: float = 0.0
+    # occupancy of the maps: 0 sticky (one hit marks a cell occupied for good); k > 0 log-odds
+    # counts (belief module docstring): a step's hit adds k, a free pass subtracts 1, clipped to
+    # +-map_odds_cap, so false returns are outvoted instead of kept
+    map_odds_hit: int = 0
+    map_odds_cap: int = 8
+    # range errors on the map rays (`lidar.noisy_ranges`, keyed by a stream of the env key that the
+    # evader's noise does not use): Gaussian noise (m) on every return, and the per-ray probability
+    # of a spurious return short of the true surface; 0, 0 = exact rays
+    map_range_noise: float = 0.0
+    map_spurious: float = 0.0
     confidence_decay: float = 0.99
     stage: int = curriculum.N_STAGES - 1  # curriculum stage of `reset` (0-based; last = evaluation)
     auto_reset: bool = False  # Brax-style auto-reset inside `step` (for learners)
@@ -150,6 +163,16 @@ class PGFConfig:
                 f"path_cells={self.path_cells} cannot reach the {self.lookahead} m lookahead at "
                 f"res={self.res}; use path_cells >= {math.ceil(self.lookahead / self.res + 2)}"
             )
+        if not 0 <= self.hit_margin < self.res:
+            raise ValueError(f"hit_margin must be in [0, res = {self.res}) m, got {self.hit_margin}")
+        if not self.map_range_noise >= 0:
+            raise ValueError(f"map_range_noise is a standard deviation in metres, >= 0; got {self.map_range_noise}")
+        if not 0 <= self.map_spurious <= 1:
+            raise ValueError(f"map_spurious is a per-ray probability, in [0, 1]; got {self.map_spurious}")
+        if self.map_odds_hit < 0:
+            raise ValueError(f"map_odds_hit must be 0 (sticky occupancy) or >= 1 (log-odds), got {self.map_odds_hit}")
+        if self.map_odds_hit > 0:
+            belief.check_odds(self.map_odds_hit, self.map_odds_cap)
         if self.map_rays != 0 and self.map_rays < 8:
             raise ValueError(f"map_rays must be 0 (use the 8 lidar rays) or >= 8, got {self.map_rays}")
         if not 0 <= self.min_gain <= 1:
@@ -206,6 +229,7 @@ class Layer:
 
 
 SEARCH_AGE_CAP = 1 << 20  # "never searched" in `Layer.search_age` (steps; far above any episode)
+MAP_NOISE_STREAM = 0x6D6170  # fold_in tag of the map rays' noise key (the evader splits the env key, never folds it)
 
 
 @struct.dataclass
@@ -453,7 +477,7 @@ class PGFEnv:
         n = self.n_pursuers
         xy = es.pose[:n, :2]
         return Layer(
-            belief=belief.init_belief(n, self.env.cfg.arena_size, self.cfg.res),
+            belief=belief.init_belief(n, self.env.cfg.arena_size, self.cfg.res, odds=self.cfg.map_odds_hit > 0),
             hfsm=hfsm.init_hfsm(xy),
             field=jp.zeros((n, *self.shape), jp.float32),
             plan_goal=xy,
@@ -469,7 +493,11 @@ class PGFEnv:
     def _map_rays(self, es: State) -> Float[Array, "n r"]:
         """The rays that build the belief maps: `map_rays` static rays, or the 8 lidar rays."""
         cfg = self.cfg
-        return es.sensors.wall_lidar if cfg.map_rays == 0 else self.env.static_rays(es.layout, es.pose, cfg.map_rays)
+        d = es.sensors.wall_lidar if cfg.map_rays == 0 else self.env.static_rays(es.layout, es.pose, cfg.map_rays)
+        if cfg.map_range_noise > 0 or cfg.map_spurious > 0:
+            key = jax.random.fold_in(es.key, MAP_NOISE_STREAM)
+            d = lidar.noisy_ranges(key, d, self.env.cfg.lidar_range, cfg.map_range_noise, cfg.map_spurious)
+        return d
 
     def _sense(self, bel: belief.BeliefState, es: State) -> tuple[belief.BeliefState, Bool[Array, "n h w"]]:
         """The belief maps updated from the sensed state `es`, and the cells each FOV saw."""
@@ -479,6 +507,7 @@ class PGFEnv:
             bel, es.pose[:n, :2], es.pose[:n, 2], self._map_rays(es), es.params.r_fov, cfg.fused,
             max_range=ecfg.lidar_range, decay=cfg.confidence_decay,
             fov_half_angle=ecfg.fov_half_angle, fov_free=cfg.fov_free, with_seen=True,
+            odds_hit=cfg.map_odds_hit, odds_cap=cfg.map_odds_cap, hit_margin=cfg.hit_margin,
         )
 
     def _update(self, layer: Layer, es: State, tick: Int[Array, ""]) -> tuple[Layer, Bool[Array, "n h w"]]:

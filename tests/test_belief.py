@@ -18,7 +18,8 @@ NEAR = 1e-3  # a cell this close to a ray counts as touched by it (float32 sampl
 
 # jitted once per shape: op-by-op dispatch of the unjitted functions dominates the test time
 update = jax.jit(
-    belief.update, static_argnames=("fused", "max_range", "fov_half_angle", "fov_free", "n_samples")
+    belief.update,
+    static_argnames=("fused", "max_range", "fov_half_angle", "fov_free", "n_samples", "with_seen", "odds_hit", "odds_cap"),
 )
 ray_update = jax.jit(belief.ray_update, static_argnames=("max_range", "res", "n_samples"))
 fov_mask = jax.jit(belief.fov_mask, static_argnames=("shape", "res", "half_angle"))
@@ -159,6 +160,25 @@ def test_hit_on_arena_wall_marks_no_arena_cell_occupied():
     assert np.all(grids[n, 39, cols] == belief.FREE) and np.all(grids[n, 0, cols] == belief.FREE)
 
 
+def test_hit_margin_marks_the_cell_before_a_surface_that_close():
+    """A ray east from x = 1.1 hitting 5 mm past the cell boundary x = 2.0: with a 2 cm margin the
+    cell before the boundary is occupied too, with a 2 mm margin (or none) it is free; a no-hit ray
+    gains no occupied cell; the margin never reaches before the origin."""
+    res, origin = 0.25, jp.array([1.1, 1.1])  # row 4
+    grid = jp.full((40, 40), belief.UNKNOWN, jp.int8)
+    ev = lambda d, m: np.asarray(belief.ray_evidence((40, 40), res, origin, jp.array([0.0]), jp.array([d]), MAX_RANGE, hit_margin=m))
+    for m, before in [(0.0, belief.FREE), (0.002, belief.FREE), (0.02, belief.OCCUPIED)]:
+        e = ev(0.905, m)  # surface at x = 2.005, cell 8; x = 1.985 (2 cm before) is cell 7
+        assert e[4, 8] == belief.OCCUPIED and e[4, 7] == before and e[4, 6] == belief.FREE
+        assert np.sum(e == belief.OCCUPIED) == (2 if before == belief.OCCUPIED else 1)
+    np.testing.assert_array_equal(ev(MAX_RANGE, 0.05), ev(MAX_RANGE, 0.0))
+    near = ev(0.01, 0.05)  # hit 1 cm out: the margin point clips to the origin, in the same cell
+    assert np.sum(near == belief.OCCUPIED) == 1 and near[4, 4] == belief.OCCUPIED
+    np.testing.assert_array_equal(
+        np.asarray(ray_update(grid, origin, jp.array([0.0]), jp.array([0.905]), MAX_RANGE, res)), ev(0.905, 0.0)
+    )
+
+
 def test_occupied_is_sticky_and_rays_combine_by_max():
     res = 0.25
     prior = jp.full((40, 40), belief.UNKNOWN, jp.int8).at[20, 25].set(belief.OCCUPIED)
@@ -293,6 +313,102 @@ def test_team_fusion_rule():
     expected = np.where(any_occ, belief.OCCUPIED, np.where(any_free, belief.FREE, belief.UNKNOWN))
     np.testing.assert_array_equal(out.team, expected)
     assert np.all(per_agent[np.asarray(prior.belief) == belief.OCCUPIED] == belief.OCCUPIED)
+
+
+def _odds_reference(evidences, fov, fused, odds_hit, odds_cap):
+    """Log-odds maps after a sequence of steps, cell by cell in Python: per step and agent, + hit on
+    an occupied evidence cell, - 1 on a free one; fused agents add up on one count; clip; a cell is
+    known once any evidence (or, given, the FOV) touched it; occupied while its count is > 0."""
+    n, h, w = evidences[0].shape
+    odds = np.zeros((n, h, w), int)
+    known = np.zeros((n, h, w), bool)
+    for ev, seen in zip(evidences, fov):
+        for i in range(h):
+            for j in range(w):
+                deltas = [odds_hit if ev[a, i, j] == belief.OCCUPIED else -1 if ev[a, i, j] == belief.FREE else 0 for a in range(n)]
+                touched = [ev[a, i, j] != belief.UNKNOWN or (seen is not None and seen[a, i, j]) for a in range(n)]
+                if fused:
+                    odds[:, i, j] = min(max(odds[0, i, j] + sum(deltas), -odds_cap), odds_cap)
+                    known[:, i, j] |= any(touched)
+                else:
+                    for a in range(n):
+                        odds[a, i, j] = min(max(odds[a, i, j] + deltas[a], -odds_cap), odds_cap)
+                        known[a, i, j] |= touched[a]
+    maps = np.where(known, np.where(odds > 0, belief.OCCUPIED, belief.FREE), belief.UNKNOWN)
+    return odds, maps
+
+
+@pytest.mark.parametrize("fused", [False, True])
+def test_log_odds_matches_reference(fused):
+    """Random lidar over several steps: counts, maps and team map as the cell-by-cell rule gives
+    them (evidence from `ray_evidence`, tested above against the ray march)."""
+    rng = np.random.default_rng(7 + fused)
+    n, size, res, hit, cap = 2, 6.0, 0.25, 3, 4
+    state = belief.init_belief(n, size, res, odds=True)
+    evidences, fovs = [], []
+    xy0, heading0, _ = _random_inputs(rng, n, size)
+    for t in range(9):
+        xy, heading, lidar = _random_inputs(rng, n, size)
+        if t % 2 == 0:  # every other step (the last too) from the first poses, ray 0 hitting at 1 m: counts reach the clip
+            xy, heading, lidar = xy0, heading0, lidar.at[:, 0].set(1.0)
+        state, seen = update(state, xy, heading, lidar, 1.0, fused=fused, fov_free=True, with_seen=True, odds_hit=hit, odds_cap=cap)
+        angles = heading[:, None] + belief.ray_body_angles(8)[None]
+        evidences.append(np.stack([np.asarray(belief.ray_evidence((24, 24), res, xy[a], angles[a], lidar[a], MAX_RANGE)) for a in range(n)]))
+        fovs.append(np.asarray(seen))
+    odds, maps = _odds_reference(evidences, fovs, fused, hit, cap)
+    np.testing.assert_array_equal(np.asarray(state.odds), odds)
+    np.testing.assert_array_equal(np.asarray(state.belief), maps)
+    np.testing.assert_array_equal(np.asarray(state.team), np.max(maps, axis=0))
+    assert np.any(odds == cap) and np.any(odds == -cap)  # the clip was exercised
+    assert np.any((maps == belief.FREE) & (odds == 0))  # cells known from the FOV alone (or back to 0)
+
+
+def test_log_odds_outvotes_a_spurious_hit_that_sticky_keeps():
+    """One stray return in free space, then clean passes over that cell: sticky occupancy keeps the
+    phantom obstacle for good, log-odds clears it after odds_hit + ... passes; a real obstacle hit
+    on every step stays occupied in both."""
+    res, hit = 0.25, 3
+    xy = jp.array([[1.1, 1.1]])
+    clean = jp.full((1, 8), MAX_RANGE).at[0, 2].set(2.0)  # ray 2 (north) hits at y = 3.1 every step
+    stray = clean.at[0, 0].set(1.0)  # ray 0 (east) returns once at x = 2.1, cell (4, 8)
+    sticky, odds = belief.init_belief(1, 10.0, res), belief.init_belief(1, 10.0, res, odds=True)
+    history = []
+    for t in range(6):
+        lidar = stray if t == 0 else clean
+        sticky = update(sticky, xy, jp.zeros(1), lidar, 0.5)
+        odds = update(odds, xy, jp.zeros(1), lidar, 0.5, odds_hit=hit, odds_cap=8)
+        history.append((int(sticky.belief[0, 4, 8]), int(odds.belief[0, 4, 8]), int(odds.odds[0, 4, 8])))
+    assert [h[0] for h in history] == [belief.OCCUPIED] * 6
+    # counts 3, 2, 1, 0, -1, -2: occupied while > 0
+    assert [h[2] for h in history] == [3, 2, 1, 0, -1, -2]
+    assert [h[1] for h in history] == [belief.OCCUPIED] * 3 + [belief.FREE] * 3
+    assert int(odds.belief[0, 12, 4]) == int(sticky.belief[0, 12, 4]) == belief.OCCUPIED  # (x 1.1, y 3.1)
+    assert int(odds.odds[0, 12, 4]) == 8  # six hits of 3, clipped at the cap
+
+
+def test_log_odds_fov_only_makes_cells_known():
+    """With fov_free, the FOV disc turns unknown cells free (known) and leaves every count alone."""
+    state = belief.init_belief(1, 10.0, 0.25, odds=True)
+    lidar, sight = jp.full((1, 8), 0.3), jp.full((1, 32), MAX_RANGE)  # short map rays, a clear 1.5 m FOV
+    args = (state, jp.array([[5.1, 5.1]]), jp.zeros(1), lidar, 1.5)
+    after = update(*args, fov_lidar=sight, fov_free=True, odds_hit=2, odds_cap=8)
+    without = update(*args, fov_lidar=sight, fov_free=False, odds_hit=2, odds_cap=8)
+    np.testing.assert_array_equal(after.odds, without.odds)
+    newly = (np.asarray(after.belief) != belief.UNKNOWN) & (np.asarray(without.belief) == belief.UNKNOWN)
+    assert newly.any() and np.all(np.asarray(after.belief)[newly] == belief.FREE)
+    assert np.all(np.asarray(after.odds)[newly] == 0)
+
+
+def test_log_odds_bad_weights_are_clear_errors():
+    for hit, cap in [(0, 8), (3, 2), (2, 200)]:
+        with pytest.raises(ValueError, match="odds_hit"):
+            belief.check_odds(hit, cap)
+    from pgf_mjx.pgf import PGFConfig
+    with pytest.raises(ValueError, match="map_odds_hit"):
+        PGFConfig(map_odds_hit=-1)
+    with pytest.raises(ValueError, match="odds_cap"):
+        PGFConfig(map_odds_hit=4, map_odds_cap=3)
+    PGFConfig(map_odds_hit=0, map_odds_cap=0)  # sticky occupancy ignores the cap
 
 
 def test_confidence_decays_where_not_sensed():

@@ -112,3 +112,44 @@ def test_lidar_matches_mujoco_c(which, request):
     assert totals["obstacle"] > 20 and totals["wall"] > 20 and totals["teammate"] > 10, totals
     if which == "dense_env":
         assert n_blocked > 5
+
+
+def test_noisy_ranges_error_model():
+    """`lidar.noisy_ranges`: exact without noise; Gaussian noise on returns only (no-returns stay at
+    the range); spurious returns at the asked rate, always short of the true distance."""
+    from pgf_mjx.lidar import noisy_ranges
+
+    top = 10.0
+    rng = np.random.default_rng(0)
+    d = rng.uniform(0.2, top, size=(400, 50)).astype(np.float32)
+    d[rng.random(d.shape) < 0.3] = top  # no-returns
+    d = jp.asarray(d)
+    key = jax.random.PRNGKey(3)
+    np.testing.assert_array_equal(noisy_ranges(key, d, top), d)
+
+    g = np.asarray(noisy_ranges(key, d, top, sigma=0.01))
+    ret = np.asarray(d) < top
+    err = (g - np.asarray(d))[ret & (np.asarray(d) < top - 0.1)]
+    assert abs(err.std() - 0.01) < 5e-4 and abs(err.mean()) < 5e-4
+    np.testing.assert_array_equal(g[~ret], top)
+    assert g.min() >= 0 and g.max() <= top
+
+    p = 0.05
+    s = np.asarray(noisy_ranges(key, d, top, spurious=p))
+    changed = s != np.asarray(d)
+    n = changed.size
+    assert abs(changed.mean() - p) < 4 * np.sqrt(p * (1 - p) / n)  # uniform draws equal to d: measure zero
+    assert np.all(s[changed] < np.asarray(d)[changed]) and s.min() >= 0
+    assert np.any(changed & ~ret)  # spurious returns on no-return rays: hits in free space
+    # same key, same noise; another key, other noise
+    np.testing.assert_array_equal(noisy_ranges(key, d, top, 0.01, p), noisy_ranges(key, d, top, 0.01, p))
+    assert np.any(noisy_ranges(jax.random.PRNGKey(4), d, top, 0.01, p) != noisy_ranges(key, d, top, 0.01, p))
+
+
+def test_map_noise_config_errors():
+    from pgf_mjx.pgf import PGFConfig
+
+    with pytest.raises(ValueError, match="map_range_noise"):
+        PGFConfig(map_range_noise=-0.01)
+    with pytest.raises(ValueError, match="map_spurious"):
+        PGFConfig(map_spurious=1.5)

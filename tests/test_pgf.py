@@ -442,3 +442,28 @@ def test_compacted_allocation_equals_the_whole_batch_allocation(rollout):
             want = np.where(pred.reshape(-1, *[1] * (ref[k].ndim - 1)), np.asarray(ref[k]), np.asarray(fb[k]))
             np.testing.assert_array_equal(np.asarray(got[k]), want)
             np.testing.assert_array_equal(np.asarray(got_whole[k]), want)
+
+
+def test_map_noise_and_log_odds_reach_the_layer(rollout):
+    """The map rays carry `lidar.noisy_ranges` from the fold of the env key (the env key itself is
+    untouched), and a log-odds layer's first sensing step is sticky occupancy's, outvoted where
+    teammates saw a hit cell free: the same known cells, occupied only where sticky says so."""
+    from pgf_mjx import belief, lidar
+    from pgf_mjx.pgf import MAP_NOISE_STREAM
+
+    env = rollout.pgf.env
+    s = jax.tree.map(jp.asarray, rollout.at(12, 0))
+    sticky_pe, odds_pe = PGFEnv(env, PGFConfig()), PGFEnv(env, PGFConfig(map_odds_hit=2))
+    exact = np.asarray(sticky_pe._map_rays(s.env))
+    noisy_pe = PGFEnv(env, PGFConfig(map_range_noise=0.05, map_spurious=0.2))
+    noisy = np.asarray(noisy_pe._map_rays(s.env))
+    want = lidar.noisy_ranges(jax.random.fold_in(s.env.key, MAP_NOISE_STREAM), jp.asarray(exact), env.cfg.lidar_range, 0.05, 0.2)
+    np.testing.assert_array_equal(noisy, np.asarray(want))
+    assert np.mean(noisy != exact) > 0.2
+
+    sticky, _ = sticky_pe._sense(sticky_pe._fresh(s.env).belief, s.env)
+    odds, _ = odds_pe._sense(odds_pe._fresh(s.env).belief, s.env)
+    assert sticky.odds is None and odds.odds.shape == sticky.belief.shape
+    np.testing.assert_array_equal(np.asarray(odds.belief) != belief.UNKNOWN, np.asarray(sticky.belief) != belief.UNKNOWN)
+    occ_odds, occ_sticky = np.asarray(odds.team) == belief.OCCUPIED, np.asarray(sticky.team) == belief.OCCUPIED
+    assert occ_odds.any() and not np.any(occ_odds & ~occ_sticky)
