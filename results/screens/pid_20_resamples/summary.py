@@ -1,6 +1,6 @@
 """Every 200-episode PID (Rule) run of dense 20x20 (Table I's evaluation layouts, seeds 0 and 1)
 on the 2-core CPU in one table: the starts as they are, the start headings turned by 1e-6 to
-2e-3 rad, mm-size and rare metre-size noise on the pursuers' rays, and TF32-rounded products.
+2e-3 rad, noise on the pursuers' rays (with sticky and with log-odds maps), and TF32-rounded products.
 For each kind of run: the mean SR, its spread over runs, and one run's binomial standard
 deviation; and how many episodes each run shares with the un-nudged run of the same machine.
 
@@ -36,11 +36,21 @@ runs[0] += nudge_runs("heading_nudge_pid_20_s0b", "B")
 runs[0].append(("TF32 everywhere", "tf32_pid_20", "A", rows("tf32_pid_20")[0]["captured"]))
 runs[1].append(("starts as they are", "tf32_scopes_pid_20_s1/pid_full", "A", rows("tf32_scopes_pid_20_s1/pid_full")[0]["captured"]))
 runs[1] += nudge_runs("heading_nudge_pid_20_s1", "B")
+
+def noise_kind(variant: str, switches: dict) -> str:
+    """The group of a ray_noise.py run: what its noise does, and which occupancy the maps keep."""
+    maps = "log-odds maps" if switches.get("map_odds_hit", 0) else "sticky maps"
+    kind = variant.partition(":")[0]
+    what = {"full": "exact rays", "gausshit_map": "noise on the map rays' returns only",
+            "gauss_lidar": "noise on the wall lidar (no-returns read as hits)"}.get(kind, "spurious returns on the map rays")
+    return f"{what}, {maps}"
+
+
 for f in sorted((S / "ray_noise_pid_20_s1").glob("*_*.json")):
     d = json.loads(f.read_text())
     if d.get("hit_nudge", 0.01) != 0.01:
         continue  # the runs with another belief.HIT_NUDGE (hit0.1_*) are not of the default layer
-    runs[1].append(("ray noise", f"ray_noise_pid_20_s1/{f.name} ({d['variant']})", "B", d["captured"]))
+    runs[1].append((noise_kind(d["variant"], d.get("switches", {})), f"ray_noise_pid_20_s1/{f.name} ({d['variant']})", "B", d["captured"]))
 for scope in ("all", "physics", "rays", "lidar_rays", "map_rays", "evader_rays"):
     # left out: other, pursuer_rays (the same or nearly the same outcomes as rays), fov_rays (as full precision)
     runs[1].append(("TF32 (one scope each)", f"tf32_scopes_pid_20_s1/pid_tf32_{scope}", "A",

@@ -1,14 +1,19 @@
-"""Screen: does mm-size noise on the pursuers' static rays (belief map rays, wall lidar) raise PID's
-capture rate on dense 20x20 the way TF32 rounding did (results/screens/tf32_scopes_pid_20_s1)?
+"""Screen: what range noise and spurious returns on the pursuers' static rays (belief map rays,
+wall lidar) do to PID's capture rate on dense 20x20, with sticky and with log-odds maps.
 
     PYTHONPATH=. python results/screens/ray_noise_pid_20_s1/ray_noise.py VARIANT [VARIANT ...]
 
-VARIANT is `full`, `gauss_map:SIGMA` (add N(0, SIGMA m) to every belief-map ray distance),
+VARIANT is `full`, `gauss_map:SIGMA` (add N(0, SIGMA m) to every belief-map ray distance, so
+half the no-return rays at the lidar's range come back as hits just short of it),
+`gausshit_map:SIGMA` (the same on the rays that hit something only; a no-return stays one),
 `gauss_lidar:SIGMA` (the same on the wall lidar), or `gross_map:P` (each map ray, with
 probability P, replaced by a uniform distance in [0, lidar range]: TF32's rare metre-size errors),
 `short_map:P` / `long_map:P` (the same, uniform in [0, true distance] / [true distance, range]).
 With `HIT_NUDGE=F` in the environment, `belief.HIT_NUDGE` (how far past a lidar hit, in cells,
 the occupied mark goes; default 0.01) is F for the run, and the files are named `hitF_VARIANT`.
+With `ODDS=K` (or `ODDS=K,CAP`), the maps use log-odds occupancy (`PGFConfig.map_odds_hit=K`,
+`map_odds_cap=CAP`, default 8) instead of sticky occupancy, and the files are `oddsK_VARIANT`
+(`oddsK-CAP_VARIANT` with a cap).
 The noise is keyed by the bits of the poses the rays are cast from, so a run is reproducible.
 Same starts as `sensitivity --method pid --size 20 --seed 1` (200 episodes); outcomes are paired
 with the `full` run of this script.
@@ -35,10 +40,12 @@ def pose_key(pose):
 
 def patch(kind: str, value: float):
     PursuitEnv.static_rays, PursuitEnv.sense = _static, _sense
-    if kind == "gauss_map":
+    if kind in ("gauss_map", "gausshit_map"):
         def static_rays(self, layout_index, pose, n_rays):
             d = _static(self, layout_index, pose, n_rays)
-            return jp.clip(d + value * jax.random.normal(pose_key(pose), d.shape), 0.0, self.cfg.lidar_range)
+            top = self.cfg.lidar_range
+            noisy = jp.clip(d + value * jax.random.normal(pose_key(pose), d.shape), 0.0, top)
+            return noisy if kind == "gauss_map" else jp.where(d < top, noisy, d)  # gausshit: no-returns kept
         PursuitEnv.static_rays = static_rays
     elif kind in ("gross_map", "short_map", "long_map"):
         def static_rays(self, layout_index, pose, n_rays):
@@ -66,13 +73,17 @@ def main():
     hit = os.environ.get("HIT_NUDGE")
     if hit is not None:
         belief.HIT_NUDGE = float(hit)
+    odds = os.environ.get("ODDS")
+    if odds is not None:
+        k, _, cap = odds.partition(",")
+        switches = {**switches, "map_odds_hit": int(k), **({"map_odds_cap": int(cap)} if cap else {})}
     for variant in sys.argv[1:]:
         kind, _, value = variant.partition(":")
         patch(kind, float(value or 0))
         jax.clear_caches()
         evaluate._COMPILED.clear()
         res = ev.run(switches, policy)
-        row = {"variant": variant, "hit_nudge": belief.HIT_NUDGE, **rule_eval.summarise(res["captured"], res["steps"], res["collisions"]),
+        row = {"variant": variant, "hit_nudge": belief.HIT_NUDGE, "switches": switches, **rule_eval.summarise(res["captured"], res["steps"], res["collisions"]),
                "captured": [bool(c) for c in res["captured"]], "run_s": res["run_s"]}
         if base_file.exists() and variant != "full":
             base = json.loads(base_file.read_text())["captured"]
@@ -80,6 +91,8 @@ def main():
         name = "full" if variant == "full" else variant.replace(":", "_")
         if hit is not None:
             name = f"hit{hit}_{name}"
+        if odds is not None:
+            name = f"odds{odds.replace(',', '-')}_{name}"
         (OUT / f"{name}.json").write_text(json.dumps({**rule_eval.device_meta(), **row}, indent=1))
         print(variant, {k: row[k] for k in row if k not in ("captured",)}, flush=True)
 

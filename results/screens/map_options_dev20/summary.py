@@ -1,0 +1,47 @@
+"""The map options of the belief layer (log-odds occupancy, hit margin) and the range-sensor error
+model (`lidar.noisy_ranges`) on the dense 20x20 dev layouts: one folder per run, each written by
+
+    python -m pgf_mjx.evaluate --methods METHOD [--checkpoints checkpoints/ft20] --sizes 20 \\
+        --layout-set dev --episodes 200 [--switch METHOD:KEY=VALUE ...] --out results/screens/map_options_dev20/NAME
+
+(the switches of each run are in its table1.json). This prints the table of them, with the captures
+each run shares with the same method's run without switches (same starts):
+
+    python results/screens/map_options_dev20/summary.py > results/screens/map_options_dev20/summary.md
+"""
+import csv
+import json
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).parent
+
+
+def captured(folder: Path) -> np.ndarray:
+    with open(folder / "episodes.csv") as f:
+        return np.array([r["captured"] == "True" for r in csv.DictReader(f)])
+
+
+# the switches this screen is about; a method's own (PGF-MAPPO's guidance, allocator, ...) are left out
+MAP_KEYS = ("hit_margin", "map_odds_hit", "map_odds_cap", "map_range_noise", "map_spurious")
+
+
+def map_switches(row: dict) -> dict:
+    return {k: v for k, v in row["switches"].items() if k in MAP_KEYS}
+
+
+runs = []
+for folder in sorted(p for p in HERE.iterdir() if (p / "table1.json").exists()):
+    t = json.loads((folder / "table1.json").read_text())
+    row = t["rows"][0]
+    runs.append((folder.name, row, t["device"], captured(folder)))
+base = {row["method"]: c for _, row, _, c in runs if not map_switches(row)}
+print("| run | method | switches | SR (95% CI) | mean / median steps | shared with no switches | device |")
+print("|---|---|---|---|---|---|---|")
+for name, row, device, c in sorted(runs, key=lambda r: (r[1]["method"] != "pid", bool(map_switches(r[1])), r[0])):
+    sw = ", ".join(f"{k}={v}" for k, v in sorted(map_switches(row).items())) or "none"
+    lo, hi = row["sr_ci95"]
+    shared = int((c & base[row["method"]]).sum()) if row["method"] in base else "-"
+    steps = f"{row['mean_steps']:.0f} / {row['median_steps']:.0f}" if row["mean_steps"] is not None else "-"
+    print(f"| {name} | {row['label']} | {sw} | {100 * row['sr']:.1f}% ({100 * lo:.0f}-{100 * hi:.0f}) | {steps} | {shared} | {device} |")
