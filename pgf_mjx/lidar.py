@@ -109,13 +109,20 @@ def towards(a: Float[Array, "k 2"], b: Float[Array, "k 2"]) -> Float[Array, "k 3
 
 
 def noisy_ranges(
-    key: jax.Array, distances: Float[Array, "*batch k"], max_range: float, sigma: float = 0.0, spurious: float = 0.0
+    key: jax.Array,
+    distances: Float[Array, "*batch k"],
+    max_range: float,
+    sigma: float = 0.0,
+    spurious: float = 0.0,
+    noise_no_returns: bool = False,
 ) -> Float[Array, "*batch k"]:
     """A simple range-sensor error model on exact distances (`static_distance`, capped at `max_range`).
 
     - Every return (a distance < max_range) gets Gaussian noise of `sigma` metres, clipped to
       [0, max_range]; a return pushed to the range reads as none. A ray with no return stays at the
-      range: the sensor flags no-returns, it does not measure them.
+      range: the sensor flags no-returns, it does not measure them. With `noise_no_returns` the
+      sensor reports its no-returns as ranges instead, with the same noise: about half of them
+      read as hits just short of the range (a storm of false returns that sticky maps keep).
     - Each ray, with probability `spurious`, returns instead at a distance uniform in [0, d) for
       true distance d (dust, a reflection, a robot's own mount: something before the surface). A
       spurious return on a no-return ray is a hit in free space.
@@ -126,12 +133,13 @@ def noisy_ranges(
         max_range: the range that marks no return, metres.
         sigma: Gaussian range noise on returns, metres (>= 0).
         spurious: per-ray probability of a spurious return, in [0, 1].
+        noise_no_returns: also put the Gaussian noise on the rays with no return (static).
 
     Returns:
         The measured distances, same shape, in [0, max_range].
     """
     k_noise, k_bad, k_where = jax.random.split(key, 3)
-    hit = distances < max_range
+    hit = jp.full(distances.shape, True) if noise_no_returns else distances < max_range
     d = jp.where(hit, jp.clip(distances + sigma * jax.random.normal(k_noise, distances.shape), 0.0, max_range), distances)
     bad = jax.random.uniform(k_bad, distances.shape) < spurious
     return jp.where(bad, jax.random.uniform(k_where, distances.shape) * distances, d)

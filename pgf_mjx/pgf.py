@@ -132,6 +132,9 @@ class PGFConfig:
     # of a spurious return short of the true surface; 0, 0 = exact rays
     map_range_noise: float = 0.0
     map_spurious: float = 0.0
+    # the sensor also reports its no-returns as ranges, with the same noise (`map_range_noise` > 0):
+    # about half of them read as hits just short of the lidar range (the README's ray-noise screen)
+    map_noise_no_returns: bool = False
     confidence_decay: float = 0.99
     stage: int = curriculum.N_STAGES - 1  # curriculum stage of `reset` (0-based; last = evaluation)
     auto_reset: bool = False  # Brax-style auto-reset inside `step` (for learners)
@@ -169,6 +172,8 @@ class PGFConfig:
             raise ValueError(f"map_range_noise is a standard deviation in metres, >= 0; got {self.map_range_noise}")
         if not 0 <= self.map_spurious <= 1:
             raise ValueError(f"map_spurious is a per-ray probability, in [0, 1]; got {self.map_spurious}")
+        if self.map_noise_no_returns and not self.map_range_noise > 0:
+            raise ValueError("map_noise_no_returns puts map_range_noise on the no-return rays too; set map_range_noise > 0")
         if self.map_odds_hit < 0:
             raise ValueError(f"map_odds_hit must be 0 (sticky occupancy) or >= 1 (log-odds), got {self.map_odds_hit}")
         if self.map_odds_hit > 0:
@@ -496,7 +501,9 @@ class PGFEnv:
         d = es.sensors.wall_lidar if cfg.map_rays == 0 else self.env.static_rays(es.layout, es.pose, cfg.map_rays)
         if cfg.map_range_noise > 0 or cfg.map_spurious > 0:
             key = jax.random.fold_in(es.key, MAP_NOISE_STREAM)
-            d = lidar.noisy_ranges(key, d, self.env.cfg.lidar_range, cfg.map_range_noise, cfg.map_spurious)
+            d = lidar.noisy_ranges(
+                key, d, self.env.cfg.lidar_range, cfg.map_range_noise, cfg.map_spurious, cfg.map_noise_no_returns
+            )
         return d
 
     def _sense(self, bel: belief.BeliefState, es: State) -> tuple[belief.BeliefState, Bool[Array, "n h w"]]:

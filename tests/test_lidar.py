@@ -133,6 +133,11 @@ def test_noisy_ranges_error_model():
     assert abs(err.std() - 0.01) < 5e-4 and abs(err.mean()) < 5e-4
     np.testing.assert_array_equal(g[~ret], top)
     assert g.min() >= 0 and g.max() <= top
+    # a sensor that reports its no-returns as ranges: the same noise on them, about half read as hits
+    a = np.asarray(noisy_ranges(key, d, top, sigma=0.01, noise_no_returns=True))
+    np.testing.assert_array_equal(a[ret], g[ret])
+    short = a[~ret] < top
+    assert abs(short.mean() - 0.5) < 4 * np.sqrt(0.25 / short.size) and np.all(a[~ret] > top - 0.1)
 
     p = 0.05
     s = np.asarray(noisy_ranges(key, d, top, spurious=p))
@@ -153,3 +158,6 @@ def test_map_noise_config_errors():
         PGFConfig(map_range_noise=-0.01)
     with pytest.raises(ValueError, match="map_spurious"):
         PGFConfig(map_spurious=1.5)
+    with pytest.raises(ValueError, match="map_range_noise > 0"):
+        PGFConfig(map_noise_no_returns=True)
+    PGFConfig(map_noise_no_returns=True, map_range_noise=0.002)

@@ -24,7 +24,7 @@ def captured(folder: Path) -> np.ndarray:
 
 
 # the switches this screen is about; a method's own (PGF-MAPPO's guidance, allocator, ...) are left out
-MAP_KEYS = ("hit_margin", "map_odds_hit", "map_odds_cap", "map_range_noise", "map_spurious")
+MAP_KEYS = ("hit_margin", "map_odds_hit", "map_odds_cap", "map_range_noise", "map_spurious", "map_noise_no_returns")
 
 
 def map_switches(row: dict) -> dict:
