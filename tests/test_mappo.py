@@ -373,7 +373,7 @@ def test_stage_reaches_the_env(smoke_runs):
 _TWO_DEVICES = textwrap.dedent(
     r"""
     import os
-    os.environ["XLA_FLAGS"] = "--xla_force_host_platform_device_count=2 --xla_cpu_enable_concurrency_optimized_scheduler=false"
+    os.environ["XLA_FLAGS"] = "--xla_force_host_platform_device_count=2 --xla_cpu_enable_concurrency_optimized_scheduler=false --xla_backend_optimization_level=0"
     import json, re, jax, numpy as np
     from pgf_mjx import mappo
     from pgf_mjx.fast_env import FastEnv

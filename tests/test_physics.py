@@ -151,23 +151,25 @@ def test_no_penetration_in_long_full_speed_driving(dense_env):
     batch = 4
     state = dense_env.vreset(jax.random.split(jax.random.PRNGKey(3), batch))
     rng = np.random.default_rng(1)
-    worst_static, worst_robot, hits = np.inf, np.inf, 0
-    clearance = jax.jit(physics.static_clearance, static_argnums=(3, 4))  # one trace per obstacle count
+    poses, layouts, hits = [], [], 0
     for _ in range(500):
         action = np.stack([rng.uniform(-0.6, 0.6, (batch, 3)), np.full((batch, 3), 0.4)], axis=-1)
         state = dense_env.auto_step(state, jp.asarray(action, dtype=jp.float32))
-        pose = np.asarray(state.pose)
-        assert np.all(np.isfinite(pose))
-        for b in range(batch):
-            lay = env.bank.layout(int(state.layout[b]))
-            gap, _ = clearance(
-                jp.asarray(pose[b, :, :2]), jp.asarray(lay.centers), jp.asarray(lay.radii), float(lay.arena_size),
-                layout.ROBOT_RADIUS,
-            )
-            worst_static = min(worst_static, float(gap.min()))
-            d = np.linalg.norm(pose[b, :, None, :2] - pose[b, None, :, :2], axis=-1) + 10 * np.eye(4)
-            worst_robot = min(worst_robot, float(d.min()) - 2 * layout.ROBOT_RADIUS)
+        poses.append(np.asarray(state.pose))
+        layouts.append(np.asarray(state.layout))
         hits += int(np.asarray(state.metrics.collisions).sum())
+    pose, lay_of = np.stack(poses), np.stack(layouts)  # (500, batch, 4, 3), (500, batch)
+    assert np.all(np.isfinite(pose))
+    worst_static = np.inf
+    for i in np.unique(lay_of):  # every robot-step on layout i at once
+        lay = env.bank.layout(int(i))
+        xy = pose[lay_of == i][:, :, :2].reshape(-1, 2)
+        gap, _ = physics.static_clearance(
+            jp.asarray(xy), jp.asarray(lay.centers), jp.asarray(lay.radii), float(lay.arena_size), layout.ROBOT_RADIUS
+        )
+        worst_static = min(worst_static, float(gap.min()))
+    d = np.linalg.norm(pose[..., :, None, :2] - pose[..., None, :, :2], axis=-1) + 10 * np.eye(4)
+    worst_robot = float(d.min()) - 2 * layout.ROBOT_RADIUS
     assert hits > 50  # the robots did drive into things
     assert worst_static >= -0.01
     assert worst_robot >= -0.01
