@@ -2,7 +2,7 @@
 model (`lidar.noisy_ranges`) on the dense 20x20 dev layouts: one folder per run, each written by
 
     python -m pgf_mjx.evaluate --methods METHOD [--checkpoints checkpoints/ft20] --sizes 20 \\
-        --layout-set dev --episodes 200 [--switch METHOD:KEY=VALUE ...] --out results/screens/map_options_dev20/NAME
+        --layout-set dev --episodes N [--switch METHOD:KEY=VALUE ...] --out results/screens/map_options_dev20/NAME
 
 (the switches of each run are in its table1.json). This prints the table of them, with the captures
 each run shares with the same method's run without switches (same starts):
@@ -36,12 +36,14 @@ for folder in sorted(p for p in HERE.iterdir() if (p / "table1.json").exists()):
     t = json.loads((folder / "table1.json").read_text())
     row = t["rows"][0]
     runs.append((folder.name, row, t["device"], captured(folder)))
-base = {row["method"]: c for _, row, _, c in runs if not map_switches(row)}
-print("| run | method | switches | SR (95% CI) | mean / median steps | shared with no switches | device |")
-print("|---|---|---|---|---|---|---|")
-for name, row, device, c in sorted(runs, key=lambda r: (r[1]["method"] != "pid", bool(map_switches(r[1])), r[0])):
+# runs of one method and episode count share their starts (layouts, spawns, headings, evader keys)
+base = {(row["method"], len(c)): c for _, row, _, c in runs if not map_switches(row)}
+print("| run | method | switches | episodes | SR (95% CI) | mean / median steps | shared with no switches | device |")
+print("|---|---|---|---|---|---|---|---|")
+for name, row, device, c in sorted(runs, key=lambda r: (r[1]["method"] != "pid", len(r[3]), bool(map_switches(r[1])), r[0])):
     sw = ", ".join(f"{k}={v}" for k, v in sorted(map_switches(row).items())) or "none"
     lo, hi = row["sr_ci95"]
-    shared = int((c & base[row["method"]]).sum()) if row["method"] in base else "-"
+    b = base.get((row["method"], len(c)))
+    shared = int((c & b).sum()) if b is not None else "-"
     steps = f"{row['mean_steps']:.0f} / {row['median_steps']:.0f}" if row["mean_steps"] is not None else "-"
-    print(f"| {name} | {row['label']} | {sw} | {100 * row['sr']:.1f}% ({100 * lo:.0f}-{100 * hi:.0f}) | {steps} | {shared} | {device} |")
+    print(f"| {name} | {row['label']} | {sw} | {len(c)} | {100 * row['sr']:.1f}% ({100 * lo:.0f}-{100 * hi:.0f}) | {steps} | {shared} | {device} |")
