@@ -5,7 +5,7 @@ model (`lidar.noisy_ranges`) on the dense 20x20 dev layouts: one folder per run,
         --layout-set dev --episodes N [--switch METHOD:KEY=VALUE ...] --out results/screens/map_options_dev20/NAME
 
 (the switches of each run are in its table1.json). This prints the table of them, with the captures
-each run shares with the same method's run without switches (same starts):
+each run shares with the same method's run without switches on the same starts:
 
     python results/screens/map_options_dev20/summary.py > results/screens/map_options_dev20/summary.md
 """
@@ -36,14 +36,15 @@ for folder in sorted(p for p in HERE.iterdir() if (p / "table1.json").exists()):
     t = json.loads((folder / "table1.json").read_text())
     row = t["rows"][0]
     runs.append((folder.name, row, t["device"], captured(folder)))
-# runs of one method and episode count share their starts (layouts, spawns, headings, evader keys)
-base = {(row["method"], len(c)): c for _, row, _, c in runs if not map_switches(row)}
+# a run pairs with its method's run without switches on the same starts (evaluate's starts hash
+# of layouts, spawns, headings and evader keys, as `evaluate.paired` pairs them)
+base = {(row["method"], row["starts"]): c for _, row, _, c in runs if not map_switches(row)}
 print("| run | method | switches | episodes | SR (95% CI) | mean / median steps | shared with no switches | device |")
 print("|---|---|---|---|---|---|---|---|")
 for name, row, device, c in sorted(runs, key=lambda r: (r[1]["method"] != "pid", len(r[3]), bool(map_switches(r[1])), r[0])):
     sw = ", ".join(f"{k}={v}" for k, v in sorted(map_switches(row).items())) or "none"
     lo, hi = row["sr_ci95"]
-    b = base.get((row["method"], len(c)))
+    b = base.get((row["method"], row["starts"]))
     shared = int((c & b).sum()) if b is not None else "-"
     steps = f"{row['mean_steps']:.0f} / {row['median_steps']:.0f}" if row["mean_steps"] is not None else "-"
     print(f"| {name} | {row['label']} | {sw} | {len(c)} | {100 * row['sr']:.1f}% ({100 * lo:.0f}-{100 * hi:.0f}) | {steps} | {shared} | {device} |")
