@@ -144,10 +144,12 @@ class Policy:
 
     @property
     def pgf_switches(self) -> dict[str, Any]:
-        """The PGF layer settings the policy was trained with (`PGFConfig` keys)."""
-        from pgf_mjx.mappo import PGF_SWITCHES
+        """The PGF layer settings the policy was trained with (`PGFConfig` keys). A switch added
+        after the policy was saved takes `TrainConfig`'s default, which is how it was trained."""
+        from pgf_mjx.mappo import PGF_SWITCHES, TrainConfig
 
-        return {k: self.info["config"][k] for k in PGF_SWITCHES}
+        config = self.info["config"]
+        return {k: config[k] if k in config else getattr(TrainConfig, k) for k in PGF_SWITCHES}
 
     def init(self, batch: int) -> Float[Array, "b hs"]:
         return self.nets.initial_hidden(batch)

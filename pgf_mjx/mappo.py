@@ -74,6 +74,10 @@ class TrainConfig:
     guidance: str = "astar"  # PGFConfig.guidance: "astar" (PGF-MAPPO), "euclidean", "none" (Vanilla)
     allocator: str = "dfa"
     suppression: bool = True
+    # PGFConfig.map_odds_hit: 0 = sticky occupancy maps (how the committed policies were trained),
+    # >= 1 = log-odds maps (a hit adds this many counts, a free pass takes one). A map setting, not
+    # the policy's interface: a fine-tune may start from a policy trained on the other kind
+    map_odds_hit: int = 0
     # rollout
     num_envs: int = 32
     unroll_length: int = 16
@@ -169,8 +173,12 @@ class TrainConfig:
         return int(sum(self.stage_steps[self.first_stage :]))
 
 
-PGF_SWITCHES = ("guidance", "allocator", "suppression")
+PGF_SWITCHES = ("guidance", "allocator", "suppression", "map_odds_hit")
 """TrainConfig fields passed to the PGF layer: a policy runs on the layer it was trained with."""
+
+MAP_SWITCHES = ("map_odds_hit",)
+"""PGF_SWITCHES that an `init_policy` may have been trained with differently (a fine-tune onto
+log-odds maps); the others define the method and must match."""
 
 PRESETS: dict[str, dict[str, Any]] = {
     # the full GPU run (one H100/H200): 4096 arenas x 3 pursuers, 32-step unrolls
@@ -540,8 +548,8 @@ def _start_policy(cfg: TrainConfig, env):
     theirs = dict(obs_size=info["obs_size"], hidden=info["hidden"], shared_trunk=info["shared_trunk"],
                   action_size=len(info["action_scale"]), normalize_observations=info["normalize_observations"])
     if isinstance(env, PGFEnv):
-        mine.update(cfg.pgf_switches)
-        theirs.update(policy.pgf_switches)
+        mine.update({k: v for k, v in cfg.pgf_switches.items() if k not in MAP_SWITCHES})
+        theirs.update({k: v for k, v in policy.pgf_switches.items() if k not in MAP_SWITCHES})
     diff = {k: (theirs[k], mine[k]) for k in mine if theirs[k] != mine[k]}
     if diff:
         raise ValueError(

@@ -231,7 +231,15 @@ def test_init_policy_starts_from_a_saved_policy(smoke_runs):
 def test_init_policy_must_fit_the_method():
     committed = os.path.join(os.path.dirname(__file__), "..", "checkpoints", "pgf_mappo")
     with pytest.raises(ValueError, match="guidance is astar there and euclidean here"):
-        mappo.Trainer(mappo.make_train_config("table1", method="euclidean", init_policy=committed))
+        mappo.Trainer(mappo.make_train_config("table1", method="euclidean", init_policy=committed, map_odds_hit=2))
+    # the map kind is not the method: a policy trained on sticky maps fine-tunes onto log-odds maps
+    policy = checkpoint.load_policy(committed)
+    assert "map_odds_hit" not in policy.info["config"]  # saved before the switch existed: trained sticky
+    assert policy.pgf_switches == mappo.make_train_config("table1", method="pgf_mappo").pgf_switches
+    cfg = mappo.make_train_config("table1", {"map_odds_hit": "2"}, method="pgf_mappo", init_policy=committed)
+    assert cfg.pgf_switches["map_odds_hit"] == 2
+    trainer = mappo.Trainer(cfg)
+    assert trainer.env.cfg.map_odds_hit == 2 and trainer.start is not None
 
 
 def _rows(run_dir):
