@@ -9,11 +9,17 @@ each run shares with the same method's run without switches on the same starts:
 
     python results/screens/map_options_dev20/summary.py > results/screens/map_options_dev20/summary.md
 """
+import contextlib
 import csv
+import dataclasses
+import io
 import json
 from pathlib import Path
 
 import numpy as np
+
+with contextlib.redirect_stdout(io.StringIO()):  # MJX's import notes would land in the table
+    from pgf_mjx.pgf import PGFConfig
 
 HERE = Path(__file__).parent
 
@@ -25,10 +31,13 @@ def captured(folder: Path) -> np.ndarray:
 
 # the switches this screen is about; a method's own (PGF-MAPPO's guidance, allocator, ...) are left out
 MAP_KEYS = ("hit_margin", "map_odds_hit", "map_odds_cap", "map_range_noise", "map_spurious", "map_noise_no_returns")
+DEFAULTS = {f.name: f.default for f in dataclasses.fields(PGFConfig) if f.name in MAP_KEYS}
 
 
 def map_switches(row: dict) -> dict:
-    return {k: v for k, v in row["switches"].items() if k in MAP_KEYS}
+    """The row's map switches away from the layer's defaults (a policy saved since the trainer
+    learned `map_odds_hit` records its own, 0 for the sticky maps it was trained on)."""
+    return {k: v for k, v in row["switches"].items() if k in MAP_KEYS and v != DEFAULTS[k]}
 
 
 runs = []
