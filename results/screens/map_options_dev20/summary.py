@@ -50,7 +50,7 @@ for folder in sorted(p for p in HERE.iterdir() if (p / "table1.json").exists()):
 base = {(row["method"], row["starts"]): c for _, row, _, c in runs if not map_switches(row)}
 print("| run | method | switches | episodes | SR (95% CI) | mean / median steps | shared with no switches | device |")
 print("|---|---|---|---|---|---|---|---|")
-for name, row, device, c in sorted(runs, key=lambda r: (r[1]["method"] != "pid", len(r[3]), bool(map_switches(r[1])), r[0])):
+for name, row, device, c in sorted(runs, key=lambda r: (r[1]["method"] != "pid", r[1]["method"], len(r[3]), bool(map_switches(r[1])), r[0])):
     sw = ", ".join(f"{k}={v}" for k, v in sorted(map_switches(row).items())) or "none"
     lo, hi = row["sr_ci95"]
     b = base.get((row["method"], row["starts"]))
