@@ -148,8 +148,7 @@ class Policy:
         after the policy was saved takes `TrainConfig`'s default, which is how it was trained."""
         from pgf_mjx.mappo import PGF_SWITCHES, TrainConfig
 
-        config = self.info["config"]
-        return {k: config[k] if k in config else getattr(TrainConfig, k) for k in PGF_SWITCHES}
+        return {k: self.info["config"].get(k, getattr(TrainConfig, k)) for k in PGF_SWITCHES}
 
     def init(self, batch: int) -> Float[Array, "b hs"]:
         return self.nets.initial_hidden(batch)
