@@ -360,6 +360,38 @@ def path_length(field: Float[Array, "h w"], cell: Int[Array, "... 2"]) -> Float[
     return field[cell[..., 0], cell[..., 1]]
 
 
+def point_distance(field: Float[Array, "h w"], xy: Float[Array, "2"], res: float) -> Float[Array, ""]:
+    """Path length (m) from the point `xy` itself, not its cell, to the field's goal: the shortest
+    straight hop from `xy` to the centre of its own cell or of an allowed 8-neighbour, plus that
+    cell's field value. `UNREACHABLE` if no hop reaches a cell with a path.
+
+    `path_length` is constant over a cell and jumps by `res` (or `res * sqrt(2)`) at its edges;
+    this changes with the position in between. At a cell centre it is that cell's field value (a
+    hop to a neighbour and the field's move from it cost the same), so it is the same A* distance
+    sampled everywhere. A diagonal hop needs both orthogonally adjacent cells to have a path, as
+    the field's no-corner-cutting rule (blocked cells are `UNREACHABLE` in the field).
+    """
+    h, w = field.shape
+    hi = jp.array([h - 1, w - 1])
+    cell = cell_of(xy, res, (h, w))
+    moves = jp.array(((0, 0),) + _MOVES, jp.int32)
+
+    def reachable(c: Int[Array, "... 2"]) -> Bool[Array, "..."]:
+        inside = jp.all((c >= 0) & (c <= hi), axis=-1)
+        cc = jp.clip(c, 0, hi)
+        return inside & (field[cc[..., 0], cc[..., 1]] < UNREACHABLE)
+
+    cand = cell + moves
+    diagonal = jp.all(moves != 0, axis=-1)
+    corners = reachable(cell + moves * jp.array([1, 0])) & reachable(cell + moves * jp.array([0, 1]))
+    # a straight hop needs only its cell (the point may stand in a cell planned as blocked)
+    ok = reachable(cand) & (~diagonal | corners)
+    cc = jp.clip(cand, 0, hi)
+    hop = jp.linalg.norm(cell_centre(cc, res) - xy, axis=-1)
+    d = jp.min(jp.where(ok, field[cc[:, 0], cc[:, 1]] + hop, UNREACHABLE))
+    return jp.minimum(d, UNREACHABLE)
+
+
 def descent_path(
     field: Float[Array, "h w"], blocked: Bool[Array, "h w"], start_cell: Int[Array, "2"], res: float, n_steps: int
 ) -> Int[Array, "n_steps+1 2"]:

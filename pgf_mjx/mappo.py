@@ -46,6 +46,7 @@ from jaxtyping import Array, Bool, Float, Int
 
 from pgf_mjx import curriculum
 from pgf_mjx.networks import Networks, make_networks
+from pgf_mjx.reward import POTENTIAL_AT
 
 
 # -- configuration ------------------------------------------------------------------------------
@@ -78,6 +79,10 @@ class TrainConfig:
     # >= 1 = log-odds maps (a hit adds this many counts, a free pass takes one). A map setting, not
     # the policy's interface: a fine-tune may start from a policy trained on the other kind
     map_odds_hit: int = 0
+    # RewardConfig.potential_at: "cell" = Phi reads the A* distance of the agent's cell (0.25 m
+    # steps; how the committed policies were trained), "point" = of the agent's position
+    # (`astar.point_distance`). A reward setting: the policy's inputs are the same either way
+    potential_at: str = "cell"
     # rollout
     num_envs: int = 32
     unroll_length: int = 16
@@ -156,6 +161,8 @@ class TrainConfig:
             raise ValueError(f"rnd_coef must be >= 0 and rnd_steps >= 1, got {self.rnd_coef}, {self.rnd_steps}")
         if not 0 < self.clip_epsilon < 1:
             raise ValueError(f"clip_epsilon must be in (0, 1), got {self.clip_epsilon}")
+        if self.potential_at not in POTENTIAL_AT:
+            raise ValueError(f"potential_at must be one of {POTENTIAL_AT}, got {self.potential_at!r}")
         if any(b < 0 for b in self.stage_steps):
             raise ValueError(f"stage_steps must be >= 0, got {self.stage_steps}")
 
@@ -264,7 +271,8 @@ def make_env(cfg: TrainConfig):
     from pgf_mjx.pgf import PGFEnv, make_pgf_config
 
     pgf_cfg = make_pgf_config(
-        auto_reset=True, **cfg.pgf_switches, reward=dataclasses.replace(make_pgf_config().reward, gamma=cfg.discount),
+        auto_reset=True, **cfg.pgf_switches,
+        reward=dataclasses.replace(make_pgf_config().reward, gamma=cfg.discount, potential_at=cfg.potential_at),
     )
     env_cfg = arena_config(cfg.train_arena, cfg.train_layouts, layout_set="dev", layout_seed=cfg.train_layout_seed,
                            layout_family=cfg.train_layout_family)

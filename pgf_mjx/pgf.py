@@ -724,10 +724,13 @@ class PGFEnv:
         if cfg.guidance == "euclidean":
             d0, d1 = astar.euclidean_distance(old_xy, goal), astar.euclidean_distance(new_xy, goal)
             return reward.potential(d0, cfg.reward), reward.potential(d1, cfg.reward), jp.ones((n,), bool)
-        rows = jp.arange(n)
-        c0, c1 = cell_of(old_xy, cfg.res, self.shape), cell_of(new_xy, cfg.res, self.shape)
-        d0 = field[rows, c0[:, 0], c0[:, 1]]
-        d1 = field[rows, c1[:, 0], c1[:, 1]]
+        if cfg.reward.potential_at == "point":
+            d0, d1 = (jax.vmap(lambda f, p: astar.point_distance(f, p, cfg.res))(field, xy) for xy in (old_xy, new_xy))
+        else:
+            rows = jp.arange(n)
+            c0, c1 = cell_of(old_xy, cfg.res, self.shape), cell_of(new_xy, cfg.res, self.shape)
+            d0 = field[rows, c0[:, 0], c0[:, 1]]
+            d1 = field[rows, c1[:, 0], c1[:, 1]]
         ok = (d0 < astar.UNREACHABLE) & (d1 < astar.UNREACHABLE)
         return reward.potential(d0, cfg.reward), reward.potential(d1, cfg.reward), ok
 

@@ -19,6 +19,8 @@ from jaxtyping import Array, Bool, Float
 from pgf_mjx.curriculum import Stage
 
 
+POTENTIAL_AT = ("cell", "point")
+
 TERMS = ("time", "capture", "collision", "static", "potential", "align", "explore")
 """The names of `terms`' entries, in order (logged as `reward/<name>`)."""
 
@@ -35,6 +37,14 @@ class RewardConfig:
     new_cell: float = 0.5
     progress: float = 1.0
     max_distance: float = 60.0  # A* distances are clipped here so unreachable goals stay finite
+    # where Phi reads the A* distance field: "cell" = the value of the agent's cell (D_A* of the
+    # cell, constant across it: the potential moves in 0.25 m steps, how the committed policies were
+    # trained), "point" = `astar.point_distance`, which changes with the position inside a cell
+    potential_at: str = "cell"
+
+    def __post_init__(self):
+        if self.potential_at not in POTENTIAL_AT:
+            raise ValueError(f"potential_at must be one of {POTENTIAL_AT}, got {self.potential_at!r}")
 
 
 def potential(astar_distance: Float[Array, " n"], cfg: RewardConfig) -> Float[Array, " n"]:

@@ -376,3 +376,70 @@ def test_cells():
     np.testing.assert_allclose(np.asarray(astar.cell_centre(jp.array([3, 7]), RES)), [1.875, 0.875])
     np.testing.assert_array_equal(np.asarray(astar.cell_of(jp.array([-1.0, 100.0]), RES, (N, N))), [N - 1, 0])
     np.testing.assert_array_equal(np.asarray(astar.cell_of(jp.array([1.0, 0.3]), RES, (N, N))), [1, 4])
+
+
+def point_distance_ref(field: np.ndarray, xy: np.ndarray) -> float:
+    """`astar.point_distance` by hand: the shortest hop from `xy` to the centre of its own or an
+    8-neighbouring cell with a path (a diagonal hop past two cells with paths) plus that cell's field."""
+    h, w = field.shape
+    i, j = min(int(xy[1] // RES), h - 1), min(int(xy[0] // RES), w - 1)
+
+    def has_path(a, b):
+        return 0 <= a < h and 0 <= b < w and field[a, b] < astar.UNREACHABLE
+
+    best = astar.UNREACHABLE
+    for di in (-1, 0, 1):
+        for dj in (-1, 0, 1):
+            a, b = i + di, j + dj
+            if not has_path(a, b) or (di and dj and not (has_path(i + di, j) and has_path(i, j + dj))):
+                continue
+            hop = math.hypot((b + 0.5) * RES - xy[0], (a + 0.5) * RES - xy[1])
+            best = min(best, float(field[a, b]) + hop)
+    return best
+
+
+point_distance_batch = jax.jit(jax.vmap(astar.point_distance, in_axes=(0, 0, None)))
+
+
+def test_point_distance_matches_a_hand_loop_and_the_field_at_centres(cases):
+    blocked, starts, _, fields = cases
+    rng = np.random.default_rng(5)
+    # per grid: a random point in the start's cell (blocked or not, with or without a path)
+    xy = (starts[:, ::-1] + rng.uniform(0.0, 1.0, starts.shape)) * RES
+    got = np.asarray(point_distance_batch(jp.asarray(fields), jp.asarray(xy, jp.float32), RES))
+    ref = np.array([point_distance_ref(f, p) for f, p in zip(fields, xy.astype(np.float32))])
+    np.testing.assert_allclose(got, ref, rtol=1e-6)
+    finite = ref < astar.UNREACHABLE
+    own = fields[np.arange(N_GRIDS), starts[:, 0], starts[:, 1]]
+    assert finite.sum() >= 120 and (~finite).sum() >= 30
+    assert np.sum(finite & (own == astar.UNREACHABLE)) >= 5  # a point in a blocked cell next to a path
+    # within a cell it is at most the cell's own value plus the hop to its centre
+    hop = np.linalg.norm(xy - (starts[:, ::-1] + 0.5) * RES, axis=-1)
+    reach = own < astar.UNREACHABLE
+    assert np.all(got[reach] <= own[reach] + hop[reach] + 1e-4)
+    # at a cell centre it is the field's value there
+    centres = (starts[:, ::-1] + 0.5) * RES
+    at_centre = np.asarray(point_distance_batch(jp.asarray(fields), jp.asarray(centres, jp.float32), RES))
+    np.testing.assert_allclose(at_centre[reach], own[reach], rtol=REL_TOL, atol=1e-5)
+    assert np.all(at_centre[~reach & ~finite] == astar.UNREACHABLE)
+
+
+def test_point_distance_follows_every_step_where_the_cell_value_jumps():
+    """Driving straight at the goal in open space in 5 cm steps: the cell's value stays put on most
+    steps and jumps at cell edges; the point distance falls by about the step on every one."""
+    blocked = jp.zeros((N, N), bool)
+    goal_cell = jp.array([N - 3, N - 4])
+    field = field_one(blocked, goal_cell, RES)
+    goal = np.asarray(astar.cell_centre(goal_cell, RES))
+    start = np.array([0.6, 0.9])
+    u = (goal - start) / np.linalg.norm(goal - start)
+    pts = start + 0.05 * np.arange(60)[:, None] * u
+    point = np.asarray(jax.vmap(astar.point_distance, in_axes=(None, 0, None))(field, jp.asarray(pts, jp.float32), RES))
+    cell = np.asarray(astar.path_length(field, astar.cell_of(jp.asarray(pts, jp.float32), RES, (N, N))))
+    step_point, step_cell = -np.diff(point), -np.diff(cell)
+    assert np.mean(step_cell == 0) > 0.5 and step_cell.max() >= RES - 1e-6
+    # (an octile path length falls up to 8% faster than the straight line: 1.08 x 5 cm)
+    assert np.all(step_point > 0.04) and np.all(step_point <= 0.05 * 1.0824 + 1e-5)
+    # and it is an octile path length: between the straight line and the cell's value plus a hop
+    straight = np.linalg.norm(goal - pts, axis=-1)
+    assert np.all(point >= straight - 1e-5) and np.all(point <= cell + RES / SQRT2 + 1e-5)

@@ -162,6 +162,16 @@ def test_config_errors():
         mappo.Trainer(mappo.make_train_config("smoke", num_envs=5, num_minibatches=4), FastEnv())
     with pytest.raises(ValueError, match="train_arena must be 10"):
         mappo.make_train_config("default", train_arena=12)
+    with pytest.raises(ValueError, match=r"potential_at must be one of \('cell', 'point'\), got 'centre'"):
+        mappo.make_train_config("default", potential_at="centre")
+
+
+def test_potential_at_reaches_the_reward_of_the_training_env():
+    assert mappo.make_env(mappo.make_train_config("default")).cfg.reward.potential_at == "cell"
+    pe = mappo.make_env(mappo.make_train_config("default", potential_at="point", discount=0.97))
+    assert (pe.cfg.reward.potential_at, pe.cfg.reward.gamma) == ("point", 0.97)
+    # a reward setting, not a switch of the policy's layer: saved policies run on the same env
+    assert "potential_at" not in mappo.make_train_config("default", potential_at="point").pgf_switches
 
 
 def test_dense_training_arena_uses_dev_layouts_only():

@@ -259,6 +259,37 @@ def test_euclidean_guidance_points_straight_at_the_subgoal(rollout):
     assert np.all(np.asarray(ok))
 
 
+def test_point_potential_reads_the_field_at_the_position(rollout):
+    """`reward.potential_at="point"`: Phi is -`astar.point_distance` on the same field, within a
+    hop of the cell's value, and (unlike it) changes for a move inside one cell."""
+    rcfg = rollout.pgf.cfg.reward
+    pe = PGFEnv(rollout.pgf.env, make_pgf_config(**{"reward.potential_at": "point"}))
+    checked = 0
+    for t in (8, 16, 24):
+        s = jax.tree.map(jp.asarray, rollout.at(t, 1))
+        old = s.env.pose[:3, :2]
+        for new in (old + jp.array([0.1, -0.05]), old + 0.02):
+            phi0, phi1, ok = pe._potentials(s.layer.field, s.layer.plan_goal, old, new)  # eager: no compilation
+            cell0, cell1, cell_ok = rollout.pgf._potentials(s.layer.field, s.layer.plan_goal, old, new)
+            for xy, phi, cell in ((old, phi0, cell0), (new, phi1, cell1)):
+                d = np.array([astar.point_distance(f, p, 0.25) for f, p in zip(s.layer.field, xy)])
+                np.testing.assert_allclose(np.asarray(phi), -np.minimum(d, rcfg.max_distance), rtol=1e-6)
+                near = np.asarray(cell_ok)
+                assert np.all(np.abs(np.asarray(phi - cell))[near] <= 0.25 * np.sqrt(2) + 1e-5)
+            np.testing.assert_array_equal(np.asarray(ok), np.asarray(phi0 > -astar.UNREACHABLE) & np.asarray(phi1 > -astar.UNREACHABLE))
+            checked += int(np.sum(ok))
+    assert checked >= 12
+    # a 2 cm move inside a cell: the cell potential stays put, the point potential moves
+    s = jax.tree.map(jp.asarray, rollout.at(8, 1))
+    xy = astar.cell_centre(cell_of(s.env.pose[:3, :2], 0.25, (40, 40)), 0.25)
+    phi0, phi1, ok = pe._potentials(s.layer.field, s.layer.plan_goal, xy, xy + 0.02)
+    cell0, cell1, _ = rollout.pgf._potentials(s.layer.field, s.layer.plan_goal, xy, xy + 0.02)
+    assert np.any(np.asarray(ok)) and np.all(np.asarray(cell1 == cell0))
+    assert np.all(np.abs(np.asarray(phi1 - phi0))[np.asarray(ok)] > 1e-3)
+    with pytest.raises(ValueError, match="potential_at must be one of"):
+        make_pgf_config(**{"reward.potential_at": "centre"})
+
+
 def test_auto_reset_starts_a_fresh_layer_after_capture(rollout):
     pose = jp.array([[1.8, 1.6, 3.9], [0.5, 2.6, -1.5], [2.6, 0.5, 3.1], [0.6, 0.6, 0.8]])
     reset_to = rollout.reset_to
