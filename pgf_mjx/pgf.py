@@ -22,15 +22,18 @@ pure and unbatched; agents on the leading axis). One step:
    (steepest descent from the agent's current cell), so they always start where the agent is;
    a fresh episode heads straight for its goals until its first replan;
 4. reward: Phi = -D_A* looked up in the step's field (that of the planning goal after the step)
-   at both the old and the new position, so gamma Phi(s') - Phi(s) is exact and, when the goal
-   switched, uses the new goal for both values; on the step that ends an episode (whose field
-   belongs to the next episode under auto-reset) the previous field is used for both;
+   at both the old and the new position (at the agent's cell; with `reward.potential_at` =
+   "point", at the position itself, `astar.point_distance`), so gamma Phi(s') - Phi(s) is exact
+   and, when the goal switched, uses the new goal for both values; on the step that ends an
+   episode (whose field belongs to the next episode under auto-reset) the previous field is used
+   for both;
 5. the observation (`observation.table`).
 
 Unknown cells are planned through as free (optimistic A*); an occupied cell is one a lidar ray hit.
 The agent's own cell and its goal cell are always planned as free. Where no path exists (the
 field is `UNREACHABLE` at the agent) the guidance falls back to the straight line and the
-potential term of that step is 0, so a reachability flip never pays a 60 m jump.
+potential term of that step is 0, so a reachability flip never pays a 60 m jump ("point": where
+no hop from the position reaches a cell with a path).
 
 Guidance switches (`PGFConfig.guidance`): "astar" (PGF), "euclidean" (straight-line distance and
 direction, obstacles ignored; no distance fields are computed), "none" (Vanilla MAPPO: v_guide,

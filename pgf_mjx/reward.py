@@ -20,6 +20,7 @@ from pgf_mjx.curriculum import Stage
 
 
 POTENTIAL_AT = ("cell", "point")
+"""Where Phi reads the A* distance field (`RewardConfig.potential_at`): the agent's cell or its position."""
 
 TERMS = ("time", "capture", "collision", "static", "potential", "align", "explore")
 """The names of `terms`' entries, in order (logged as `reward/<name>`)."""
