@@ -14,10 +14,11 @@ os.environ["XLA_FLAGS"] = (
     + " --xla_cpu_enable_concurrency_optimized_scheduler=false --xla_backend_optimization_level=0"
 ).strip()
 # Compiled executables go to JAX's persistent cache, shared by the two xdist workers (files that
-# compile the same program compile it once: 619 s -> 572 s for the suite from an empty cache on the
-# 2-core CPU) and by later runs. JAX keys an entry on the program, the XLA flags above and its own
-# version, so a stale entry is never used; the cache is capped at 1 GiB (least recently used go).
-# JAX_COMPILATION_CACHE_DIR sets another folder.
+# compile the same program compile it once: from an empty cache 509 s -> 420 s for the suite, back
+# to back on the 2-core CPU) and by later runs. JAX keys an entry on the program, the XLA flags
+# above and its own version, so a stale entry is never used; the cache is capped at 1 GiB (least
+# recently used go). JAX_COMPILATION_CACHE_DIR sets another folder,
+# JAX_ENABLE_COMPILATION_CACHE=false turns it off.
 os.environ.setdefault("JAX_COMPILATION_CACHE_DIR", os.path.join(tempfile.gettempdir(), "pgf_mjx_test_jax_cache"))
 os.environ.setdefault("JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS", "0.5")
 os.environ.setdefault("JAX_COMPILATION_CACHE_MAX_SIZE", str(2**30))
