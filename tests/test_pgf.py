@@ -271,12 +271,14 @@ def test_point_potential_reads_the_field_at_the_position(rollout):
         for new in (old + jp.array([0.1, -0.05]), old + 0.02):
             phi0, phi1, ok = pe._potentials(s.layer.field, s.layer.plan_goal, old, new)  # eager: no compilation
             cell0, cell1, cell_ok = rollout.pgf._potentials(s.layer.field, s.layer.plan_goal, old, new)
+            finite = np.ones(3, bool)
             for xy, phi, cell in ((old, phi0, cell0), (new, phi1, cell1)):
                 d = np.array([astar.point_distance(f, p, 0.25) for f, p in zip(s.layer.field, xy)])
                 np.testing.assert_allclose(np.asarray(phi), -np.minimum(d, rcfg.max_distance), rtol=1e-6)
                 near = np.asarray(cell_ok)
                 assert np.all(np.abs(np.asarray(phi - cell))[near] <= 0.25 * np.sqrt(2) + 1e-5)
-            np.testing.assert_array_equal(np.asarray(ok), np.asarray(phi0 > -astar.UNREACHABLE) & np.asarray(phi1 > -astar.UNREACHABLE))
+                finite &= d < astar.UNREACHABLE
+            np.testing.assert_array_equal(np.asarray(ok), finite)
             checked += int(np.sum(ok))
     assert checked >= 12
     # a 2 cm move inside a cell: the cell potential stays put, the point potential moves
