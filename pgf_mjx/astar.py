@@ -360,6 +360,14 @@ def path_length(field: Float[Array, "h w"], cell: Int[Array, "... 2"]) -> Float[
     return field[cell[..., 0], cell[..., 1]]
 
 
+def _at(grid: Array, c: Int[Array, "... 2"], fill) -> Array:
+    """`grid` at the cells `c` (row, col), `fill` where a cell lies outside the grid."""
+    hi = jp.array(grid.shape) - 1
+    inside = jp.all((c >= 0) & (c <= hi), axis=-1)
+    cc = jp.clip(c, 0, hi)
+    return jp.where(inside, grid[cc[..., 0], cc[..., 1]], fill)
+
+
 def point_distance(field: Float[Array, "h w"], xy: Float[Array, "2"], res: float) -> Float[Array, ""]:
     """Path length (m) from the point `xy` itself, not its cell, to the field's goal: the shortest
     straight hop from `xy` to the centre of its own cell or of an allowed 8-neighbour, plus that
@@ -371,25 +379,18 @@ def point_distance(field: Float[Array, "h w"], xy: Float[Array, "2"], res: float
     sampled everywhere. A diagonal hop needs both orthogonally adjacent cells to have a path, as
     the field's no-corner-cutting rule (blocked cells are `UNREACHABLE` in the field).
     """
-    h, w = field.shape
-    hi = jp.array([h - 1, w - 1])
-    cell = cell_of(xy, res, (h, w))
+    cell = cell_of(xy, res, field.shape)
     moves = jp.array(((0, 0),) + _MOVES, jp.int32)
-
-    def reachable(c: Int[Array, "... 2"]) -> Bool[Array, "..."]:
-        inside = jp.all((c >= 0) & (c <= hi), axis=-1)
-        cc = jp.clip(c, 0, hi)
-        return inside & (field[cc[..., 0], cc[..., 1]] < UNREACHABLE)
-
     cand = cell + moves
+    f_cand = _at(field, cand, UNREACHABLE)
     diagonal = jp.all(moves != 0, axis=-1)
-    corners = reachable(cell + moves * jp.array([1, 0])) & reachable(cell + moves * jp.array([0, 1]))
+    corners = (_at(field, cell + moves * jp.array([1, 0]), UNREACHABLE) < UNREACHABLE) & (
+        _at(field, cell + moves * jp.array([0, 1]), UNREACHABLE) < UNREACHABLE
+    )
     # a straight hop needs only its cell (the point may stand in a cell planned as blocked)
-    ok = reachable(cand) & (~diagonal | corners)
-    cc = jp.clip(cand, 0, hi)
-    hop = jp.linalg.norm(cell_centre(cc, res) - xy, axis=-1)
-    d = jp.min(jp.where(ok, field[cc[:, 0], cc[:, 1]] + hop, UNREACHABLE))
-    return jp.minimum(d, UNREACHABLE)
+    ok = (f_cand < UNREACHABLE) & (~diagonal | corners)
+    hop = jp.linalg.norm(cell_centre(cand, res) - xy, axis=-1)
+    return jp.minimum(jp.min(jp.where(ok, f_cand + hop, UNREACHABLE)), UNREACHABLE)
 
 
 def descent_path(
@@ -409,9 +410,7 @@ def descent_path(
     hi = jp.array([h - 1, w - 1])
 
     def free_at(c: Int[Array, "... 2"]) -> Bool[Array, "..."]:
-        inside = jp.all((c >= 0) & (c <= hi), axis=-1)
-        cc = jp.clip(c, 0, hi)
-        return inside & free[cc[..., 0], cc[..., 1]]
+        return _at(free, c, False)
 
     def step(cell, _):
         cand = cell + moves

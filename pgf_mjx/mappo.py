@@ -46,7 +46,7 @@ from jaxtyping import Array, Bool, Float, Int
 
 from pgf_mjx import curriculum
 from pgf_mjx.networks import Networks, make_networks
-from pgf_mjx.reward import POTENTIAL_AT
+from pgf_mjx.reward import RewardConfig
 
 
 # -- configuration ------------------------------------------------------------------------------
@@ -161,8 +161,7 @@ class TrainConfig:
             raise ValueError(f"rnd_coef must be >= 0 and rnd_steps >= 1, got {self.rnd_coef}, {self.rnd_steps}")
         if not 0 < self.clip_epsilon < 1:
             raise ValueError(f"clip_epsilon must be in (0, 1), got {self.clip_epsilon}")
-        if self.potential_at not in POTENTIAL_AT:
-            raise ValueError(f"potential_at must be one of {POTENTIAL_AT}, got {self.potential_at!r}")
+        RewardConfig(potential_at=self.potential_at)  # its check, with the config, before a run starts
         if any(b < 0 for b in self.stage_steps):
             raise ValueError(f"stage_steps must be >= 0, got {self.stage_steps}")
 
