@@ -393,6 +393,30 @@ def point_distance(field: Float[Array, "h w"], xy: Float[Array, "2"], res: float
     return jp.minimum(jp.min(jp.where(ok, f_cand + hop, UNREACHABLE)), UNREACHABLE)
 
 
+def line_clear(blocked: Bool[Array, "h w"], a: Float[Array, "2"], b: Float[Array, "2"], res: float) -> Bool[Array, ""]:
+    """Whether the segment from `a` to `b` (m) passes through no `blocked` cell.
+
+    Exact on the grid: the segment is cut where it crosses the grid lines x = k res and
+    y = k res, and the cell of each piece's midpoint is every cell the segment passes through
+    (its supercover), so no cell is skipped however thin the corner it clips. A segment that only
+    touches a cell's corner or runs along its edge may count that cell or not (a measure-zero
+    case). Parts of the segment outside the grid are read as their clipped border cells.
+    """
+    h, w = blocked.shape
+    d = b - a
+
+    def crossings(k_max, a_i, d_i):
+        lines = jp.arange(1, k_max, dtype=jp.float32) * res
+        safe = jp.where(d_i == 0, 1.0, d_i)
+        t = (lines - a_i) / safe
+        return jp.where((d_i != 0) & (t > 0) & (t < 1), t, 1.0)
+
+    t = jp.sort(jp.concatenate([jp.zeros((1,)), crossings(w, a[0], d[0]), crossings(h, a[1], d[1]), jp.ones((1,))]))
+    mid = a + 0.5 * (t[1:] + t[:-1])[:, None] * d
+    cells = cell_of(mid, res, (h, w))
+    return ~jp.any(blocked[cells[:, 0], cells[:, 1]])
+
+
 def descent_path(
     field: Float[Array, "h w"], blocked: Bool[Array, "h w"], start_cell: Int[Array, "2"], res: float, n_steps: int
 ) -> Int[Array, "n_steps+1 2"]:

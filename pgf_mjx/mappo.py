@@ -79,6 +79,10 @@ class TrainConfig:
     # >= 1 = log-odds maps (a hit adds this many counts, a free pass takes one). A map setting, not
     # the policy's interface: a fine-tune may start from a policy trained on the other kind
     map_odds_hit: int = 0
+    # PGFConfig.line_of_sight (guidance "astar" only): the straight line's guidance where the map
+    # shows nothing between an agent and its sub-goal. False: as the committed policies were
+    # trained. The same inputs either way, so a fine-tune may switch it
+    line_of_sight: bool = False
     # RewardConfig.potential_at: "cell" = Phi reads the A* distance of the agent's cell (0.25 m
     # steps; how the committed policies were trained), "point" = of the agent's position
     # (`astar.point_distance`). A reward setting: the policy's inputs are the same either way
@@ -162,6 +166,10 @@ class TrainConfig:
         if not 0 < self.clip_epsilon < 1:
             raise ValueError(f"clip_epsilon must be in (0, 1), got {self.clip_epsilon}")
         RewardConfig(potential_at=self.potential_at)  # its check, with the config, before a run starts
+        if self.env == "pgf":
+            from pgf_mjx.pgf import make_pgf_config
+
+            make_pgf_config(**self.pgf_switches)  # the layer's checks of the method's switches, likewise
         if any(b < 0 for b in self.stage_steps):
             raise ValueError(f"stage_steps must be >= 0, got {self.stage_steps}")
 
@@ -179,12 +187,12 @@ class TrainConfig:
         return int(sum(self.stage_steps[self.first_stage :]))
 
 
-PGF_SWITCHES = ("guidance", "allocator", "suppression", "map_odds_hit")
+PGF_SWITCHES = ("guidance", "allocator", "suppression", "map_odds_hit", "line_of_sight")
 """TrainConfig fields passed to the PGF layer: a policy runs on the layer it was trained with."""
 
-MAP_SWITCHES = ("map_odds_hit",)
+MAP_SWITCHES = ("map_odds_hit", "line_of_sight")
 """PGF_SWITCHES that an `init_policy` may have been trained with differently (a fine-tune onto
-log-odds maps); the others define the method and must match."""
+log-odds maps, or onto line-of-sight guidance); the others define the method and must match."""
 
 PRESETS: dict[str, dict[str, Any]] = {
     # the full GPU run (one H100/H200): 4096 arenas x 3 pursuers, 32-step unrolls

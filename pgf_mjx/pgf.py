@@ -117,6 +117,10 @@ class PGFConfig:
     # searched for good (the frontier alone)
     search_memory: int = 60  # 20x20 PID SR, 32 episodes on 16 dev layouts: 28% (0) / 53% (30) / 38% (45) / 56% (60) / 47% (90, 120)
     guidance: str = "astar"  # "astar", "euclidean" or "none"
+    # with "astar": where the straight line from an agent to its sub-goal crosses no occupied cell
+    # of its planning map (`astar.line_clear`), v_guide, w* and D are the straight line's (the
+    # shortest path there) instead of the field's. Guidance only: Phi still reads the field
+    line_of_sight: bool = False
     stale_confidence: float = 0.5  # once no frontier is left, free cells below this confidence are searched again
     sweep_radius: float = 2.0
     sweep_clearance: int = 2  # cells: sweep targets keep this far from occupied cells  # Local Sweep covers the unobserved cells this close to the locked goal
@@ -148,6 +152,8 @@ class PGFConfig:
     def __post_init__(self):
         if self.guidance not in GUIDANCE:
             raise ValueError(f"guidance must be one of {GUIDANCE}, got {self.guidance!r}")
+        if self.line_of_sight and self.guidance != "astar":
+            raise ValueError(f"line_of_sight shortcuts the A* guidance: it needs guidance='astar', got {self.guidance!r}")
         if self.allocator not in ALLOCATORS:
             raise ValueError(f"allocator must be one of {ALLOCATORS}, got {self.allocator!r}")
         if self.frontier_map not in ("observed", "map"):
@@ -707,13 +713,24 @@ class PGFEnv:
         close = (h.mode == hfsm.PURSUIT) & (h.lkp_age == 0) & (jp.linalg.norm(goal - xy, axis=-1) < cfg.direct_radius)
         direction = jp.where(close[:, None], astar.unit_vector(goal - xy), direction)
         euclid = jp.linalg.norm(jp.where(planned[:, None], plan_goal, goal) - xy, axis=-1)
+        waypoint = jp.where(reachable[:, None], w_star, jp.where(planned[:, None], plan_goal, goal))
+        distance = jp.where(reachable, dist, euclid)
+        path = jp.where(planned[:, None, None], path, _straight(xy, goal, path.shape[1]))
+        if cfg.line_of_sight:
+            # where the map shows nothing between the agent and its current sub-goal, the straight
+            # line is the shortest path: take it, not the 8-connected field's (up to 22.5 deg and
+            # 8% off in the open; it also still leads to the last tick's goal)
+            clear = jax.vmap(lambda b, a, g: astar.line_clear(b, a, g, cfg.res))(blocked, xy, goal)
+            direction = jp.where(clear[:, None], astar.unit_vector(goal - xy), direction)
+            waypoint = jp.where(clear[:, None], goal, waypoint)
+            distance = jp.where(clear, jp.linalg.norm(goal - xy, axis=-1), distance)
+            path = jp.where(clear[:, None, None], _straight(xy, goal, path.shape[1]), path)
+            reachable = reachable | clear
         return layer.replace(
             field=field, plan_goal=jp.where(planned[:, None], plan_goal, goal),
-            plan_age=jp.where(need, 0, layer.plan_age + 1),
-            path=jp.where(planned[:, None, None], path, _straight(xy, goal, path.shape[1])),
-            waypoint=jp.where(reachable[:, None], w_star, jp.where(planned[:, None], plan_goal, goal)),
-            v_guide=astar.body_frame(heading, direction), guide_world=direction,
-            distance=jp.where(reachable, dist, euclid), reachable=reachable | ~planned, planned=planned,
+            plan_age=jp.where(need, 0, layer.plan_age + 1), path=path,
+            waypoint=waypoint, v_guide=astar.body_frame(heading, direction), guide_world=direction,
+            distance=distance, reachable=reachable | ~planned, planned=planned,
         )
 
     def _potentials(self, field, goal, old_xy, new_xy):

@@ -443,3 +443,48 @@ def test_point_distance_follows_every_step_where_the_cell_value_jumps():
     # and it is an octile path length: between the straight line and the cell's value plus a hop
     straight = np.linalg.norm(goal - pts, axis=-1)
     assert np.all(point >= straight - 1e-5) and np.all(point <= cell + RES / SQRT2 + 1e-5)
+
+
+def segment_chord_ref(blocked: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
+    """Longest piece (m) of the segment a-b inside any blocked cell: Liang-Barsky clipping of the
+    segment against each blocked cell's square, in float64."""
+    d, best = b - a, 0.0
+    for r, c in zip(*np.nonzero(blocked)):
+        lo, hi = 0.0, 1.0
+        for a_i, d_i, low, high in ((a[0], d[0], c * RES, (c + 1) * RES), (a[1], d[1], r * RES, (r + 1) * RES)):
+            if d_i == 0.0:
+                lo, hi = (lo, hi) if low < a_i < high else (1.0, 0.0)
+            else:
+                t0, t1 = sorted(((low - a_i) / d_i, (high - a_i) / d_i))
+                lo, hi = max(lo, t0), min(hi, t1)
+        best = max(best, (hi - lo) * float(np.linalg.norm(d)))
+    return best
+
+
+def test_line_clear_matches_segment_clipping_against_every_blocked_cell():
+    rng = np.random.default_rng(7)
+    k = 400
+    blocked = rng.random((k, N, N)) < 0.04
+    a = rng.uniform(0.0, N * RES, (k, 2)).astype(np.float32)
+    b = rng.uniform(0.0, N * RES, (k, 2)).astype(np.float32)
+    b[:40] = a[:40] + rng.uniform(-0.3, 0.3, (40, 2)).astype(np.float32)  # short ones, within a cell or two
+    b = np.clip(b, 0.0, N * RES - 1e-3)
+    got = np.asarray(jax.jit(jax.vmap(lambda g, p, q: astar.line_clear(g, p, q, RES)))(blocked, a, b))
+    chord = np.array([segment_chord_ref(g, p.astype(np.float64), q.astype(np.float64)) for g, p, q in zip(blocked, a, b)])
+    # exact but for pieces too short for float32 to place: any chord of a blocked cell blocks the line
+    sure = (chord == 0.0) | (chord > 1e-4)
+    np.testing.assert_array_equal(got[sure], chord[sure] == 0.0)
+    assert sure.mean() > 0.99 and 0.2 < got.mean() < 0.8  # both outcomes, many times
+
+
+def test_line_clear_sees_a_corner_that_sparse_samples_skip():
+    blocked = np.zeros((N, N), bool)
+    blocked[1, 1] = True  # x, y in [0.25, 0.5]
+    a, b = jp.array([0.3, 0.06]), jp.array([0.9, 0.66])  # y = x - 0.24: 1.4 cm through the cell's corner
+    assert segment_chord_ref(blocked, np.asarray(a, np.float64), np.asarray(b, np.float64)) == pytest.approx(0.01 * SQRT2)
+    assert not bool(astar.line_clear(jp.asarray(blocked), a, b, RES))
+    t = np.linspace(0.0, 1.0, int(np.ceil(float(jp.linalg.norm(b - a)) / (RES / 4))) + 1)  # samples every res / 4
+    cells = np.asarray(astar.cell_of(a[None] + jp.asarray(t)[:, None] * (b - a)[None], RES, (N, N)))
+    assert not blocked[cells[:, 0], cells[:, 1]].any()  # sampling would have called this line clear
+    assert bool(astar.line_clear(jp.asarray(blocked), a + jp.array([0.02, 0.0]), b + jp.array([0.02, 0.0]), RES))
+    assert bool(astar.line_clear(jp.asarray(blocked), a, a, RES))  # a point in a free cell

@@ -164,6 +164,8 @@ def test_config_errors():
         mappo.make_train_config("default", train_arena=12)
     with pytest.raises(ValueError, match=r"potential_at must be one of \('cell', 'point'\), got 'centre'"):
         mappo.make_train_config("default", potential_at="centre")
+    with pytest.raises(ValueError, match="line_of_sight shortcuts the A\\* guidance: it needs guidance='astar', got 'euclidean'"):
+        mappo.make_train_config("default", method="euclidean", line_of_sight=True)
 
 
 def test_potential_at_reaches_the_reward_of_the_training_env():
@@ -250,6 +252,11 @@ def test_init_policy_must_fit_the_method():
     assert cfg.pgf_switches["map_odds_hit"] == 2
     trainer = mappo.Trainer(cfg)
     assert trainer.env.cfg.map_odds_hit == 2 and trainer.start is not None
+    # likewise the line-of-sight shortcut of the guidance (the policy's inputs are the same slots)
+    cfg = mappo.make_train_config("table1", {"line_of_sight": "true"}, method="pgf_mappo", init_policy=committed)
+    assert cfg.pgf_switches["line_of_sight"] is True and policy.pgf_switches["line_of_sight"] is False
+    trainer = mappo.Trainer(cfg)
+    assert trainer.env.cfg.line_of_sight and trainer.start is not None
 
 
 def _rows(run_dir):

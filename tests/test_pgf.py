@@ -292,6 +292,40 @@ def test_point_potential_reads_the_field_at_the_position(rollout):
         make_pgf_config(**{"reward.potential_at": "centre"})
 
 
+def test_line_of_sight_guidance_takes_the_straight_line_where_the_map_is_clear(rollout):
+    """`line_of_sight`: where nothing the map shows lies between an agent and its sub-goal, v_guide,
+    w* and D are the straight line's; elsewhere the A* guidance is unchanged. Phi still reads the field."""
+    base = rollout.pgf
+    los = PGFEnv(base.env, make_pgf_config(auto_reset=True, line_of_sight=True))
+    seen = {True: 0, False: 0, "shortcut": 0}
+    for t in (6, 12, 24, 40):
+        s = jax.tree.map(jp.asarray, rollout.at(t, 1))
+        xy, heading = s.env.pose[:3, :2], s.env.pose[:3, 2]
+        a = base._plan(s.layer, xy, heading, s.tick)  # eager: no compilation
+        b = los._plan(s.layer, xy, heading, s.tick)
+        np.testing.assert_array_equal(np.asarray(a.field), np.asarray(b.field))
+        goal = s.layer.hfsm.subgoal
+        blocked = base._blocked(s.layer, xy, a.plan_goal)
+        for i in range(3):
+            clear = bool(astar.line_clear(blocked[i], xy[i], goal[i], 0.25))
+            seen[clear] += 1
+            if clear:
+                line = np.asarray(goal[i] - xy[i])
+                np.testing.assert_allclose(np.asarray(b.guide_world[i]), line / np.linalg.norm(line), atol=1e-6)
+                np.testing.assert_allclose(np.asarray(b.v_guide[i]), np.asarray(astar.body_frame(heading[i], b.guide_world[i])), atol=1e-6)
+                np.testing.assert_allclose(float(b.distance[i]), np.linalg.norm(line), rtol=1e-6)
+                np.testing.assert_array_equal(np.asarray(b.waypoint[i]), np.asarray(goal[i]))
+                np.testing.assert_allclose(np.asarray(b.path[i, -1]), np.asarray(goal[i]), atol=1e-6)  # the drawn path too
+                assert bool(b.reachable[i])
+                seen["shortcut"] += float(jp.dot(a.guide_world[i], b.guide_world[i])) < np.cos(np.radians(1.0))
+            else:
+                for x, y in ((a.guide_world, b.guide_world), (a.distance, b.distance), (a.waypoint, b.waypoint), (a.path, b.path)):
+                    np.testing.assert_array_equal(np.asarray(x[i]), np.asarray(y[i]))
+    assert seen[True] >= 2 and seen[False] >= 1 and seen["shortcut"] >= 1  # some clear lines the field bent
+    with pytest.raises(ValueError, match="needs guidance='astar'"):
+        make_pgf_config(guidance="euclidean", line_of_sight=True)
+
+
 def test_auto_reset_starts_a_fresh_layer_after_capture(rollout):
     pose = jp.array([[1.8, 1.6, 3.9], [0.5, 2.6, -1.5], [2.6, 0.5, 3.1], [0.6, 0.6, 0.8]])
     reset_to = rollout.reset_to
