@@ -304,6 +304,9 @@ def test_line_of_sight_guidance_takes_the_straight_line_where_the_map_is_clear(r
         a = base._plan(s.layer, xy, heading, s.tick)  # eager: no compilation
         b = los._plan(s.layer, xy, heading, s.tick)
         np.testing.assert_array_equal(np.asarray(a.field), np.asarray(b.field))
+        moved = xy + 0.1
+        for x, y in zip(base._potentials(a.field, a.plan_goal, xy, moved), los._potentials(b.field, b.plan_goal, xy, moved)):
+            np.testing.assert_array_equal(np.asarray(x), np.asarray(y))  # the shaping is the field's either way
         goal = s.layer.hfsm.subgoal
         blocked = base._blocked(s.layer, xy, a.plan_goal)
         for i in range(3):
