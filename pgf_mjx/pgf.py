@@ -703,28 +703,31 @@ class PGFEnv:
         )
         dist = field[jp.arange(n), own[:, 0], own[:, 1]]
         reachable = planned & (dist < astar.UNREACHABLE)
+        # the straight line to the current sub-goal, which several cases below take
+        goal_dir, goal_dist = astar.unit_vector(goal - xy), jp.linalg.norm(goal - xy, axis=-1)
+        goal_path = _straight(xy, goal, path.shape[1])
         # no path (goal walled off in the map, or the agent's cell was blocked at plan time), or no
         # plan yet (a fresh episode before the next tick): head straight for the goal
-        straight = astar.unit_vector(plan_goal - xy) if cfg.sync_replan else astar.unit_vector(goal - xy)
-        direction = jp.where(reachable[:, None], astar.unit_vector(w_star - xy), jp.where(planned[:, None], straight, astar.unit_vector(goal - xy)))
+        straight = astar.unit_vector(plan_goal - xy) if cfg.sync_replan else goal_dir
+        direction = jp.where(reachable[:, None], astar.unit_vector(w_star - xy), jp.where(planned[:, None], straight, goal_dir))
         # close pursuit of a target seen this step: straight at the current (led) sub-goal, since
         # the latched plan lags a target that moves 0.26 m per step
         h = layer.hfsm
-        close = (h.mode == hfsm.PURSUIT) & (h.lkp_age == 0) & (jp.linalg.norm(goal - xy, axis=-1) < cfg.direct_radius)
-        direction = jp.where(close[:, None], astar.unit_vector(goal - xy), direction)
+        close = (h.mode == hfsm.PURSUIT) & (h.lkp_age == 0) & (goal_dist < cfg.direct_radius)
+        direction = jp.where(close[:, None], goal_dir, direction)
         euclid = jp.linalg.norm(jp.where(planned[:, None], plan_goal, goal) - xy, axis=-1)
         waypoint = jp.where(reachable[:, None], w_star, jp.where(planned[:, None], plan_goal, goal))
         distance = jp.where(reachable, dist, euclid)
-        path = jp.where(planned[:, None, None], path, _straight(xy, goal, path.shape[1]))
+        path = jp.where(planned[:, None, None], path, goal_path)
         if cfg.line_of_sight:
             # where the map shows nothing between the agent and its current sub-goal, the straight
             # line is the shortest path: take it, not the 8-connected field's (up to 22.5 deg and
             # 8% off in the open; it also still leads to the last tick's goal)
             clear = jax.vmap(lambda b, a, g: astar.line_clear(b, a, g, cfg.res))(blocked, xy, goal)
-            direction = jp.where(clear[:, None], astar.unit_vector(goal - xy), direction)
+            direction = jp.where(clear[:, None], goal_dir, direction)
             waypoint = jp.where(clear[:, None], goal, waypoint)
-            distance = jp.where(clear, jp.linalg.norm(goal - xy, axis=-1), distance)
-            path = jp.where(clear[:, None, None], _straight(xy, goal, path.shape[1]), path)
+            distance = jp.where(clear, goal_dist, distance)
+            path = jp.where(clear[:, None, None], goal_path, path)
             reachable = reachable | clear
         return layer.replace(
             field=field, plan_goal=jp.where(planned[:, None], plan_goal, goal),
