@@ -25,21 +25,20 @@ with contextlib.redirect_stdout(io.StringIO()):  # MJX's import notes stay out o
     import jax.numpy as jp
     import numpy as np
 
-    from pgf_mjx import astar, pid, rule_eval, wrappers
+    from pgf_mjx import astar, evaluate, rule_eval
 
 N_ENVS, STEPS, LAYOUTS, SEED = 32, 256, 50, 11
 
 
 def main() -> None:
-    pe = rule_eval.make_envs(20, LAYOUTS, {}, {"layout_set": "dev"})
+    with contextlib.redirect_stdout(io.StringIO()):  # building it imports the controller: MJX's notes again
+        pe = rule_eval.make_envs(20, LAYOUTS, {}, {"layout_set": "dev"})
     assert not pe.cfg.line_of_sight and pe.cfg.guidance == "astar"
     n, res = pe.n_pursuers, pe.cfg.res
     lay, pose = rule_eval.starts(pe, N_ENVS, SEED)
     keys = jax.random.split(jax.random.PRNGKey(SEED + 1), N_ENVS)
 
-    def body(s, _):
-        a = jax.vmap(lambda st: pid.pid_action(pe, st))(s)
-        nxt = wrappers.freeze_done(s, jax.vmap(pe.step)(s, a))
+    def record(nxt):  # the batch after a step
         xy, layer = nxt.env.pose[:, :n, :2], nxt.layer
         goal = layer.hfsm.subgoal
         blocked = jax.vmap(pe._blocked)(layer, xy, layer.plan_goal)
@@ -50,14 +49,10 @@ def main() -> None:
         ok = layer.planned & layer.reachable & (layer.distance < astar.UNREACHABLE) & (line > 0.5)
         ok &= ~nxt.env.done[:, None] & (jp.linalg.norm(layer.guide_world, axis=-1) > 0.5)
         ok &= jp.linalg.norm(goal - xy, axis=-1) > 0.5
-        return nxt, (clear, cos, cos_plan, layer.distance / jp.maximum(line, 1e-6), ok)
+        return clear, cos, cos_plan, layer.distance / jp.maximum(line, 1e-6), ok
 
-    @jax.jit
-    def rollout(lay, pose, keys):
-        s0 = jax.vmap(pe.reset_to)(lay, pose, keys)
-        return jax.lax.scan(body, s0, None, STEPS)[1]
-
-    clear, cos, cos_plan, ratio, ok = (np.asarray(x) for x in rollout(lay, pose, keys))
+    _, trace = evaluate.make_rule_rollout(pe, N_ENVS, STEPS, record)(None, lay, pose, keys)
+    clear, cos, cos_plan, ratio, ok = (np.asarray(x) for x in trace)
     clear, ratio = clear[ok], ratio[ok]
     angle = np.degrees(np.arccos(np.clip(cos[ok], -1.0, 1.0)))
     angle_plan = np.degrees(np.arccos(np.clip(cos_plan[ok], -1.0, 1.0)))
