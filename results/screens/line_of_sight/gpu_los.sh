@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # One self-contained GPU call (run from the repository root): line-of-sight guidance (PGFConfig.line_of_sight).
 # (1) at evaluation only, on 1000 dev 20x20 episodes: PID (Rule) and ft20 PGF-MAPPO with and without it,
-#     ft20 Euclidean beside them (the starts of results/screens/point_scratch/dev20_*);
+#     ft20 Euclidean beside them, and Euclidean's policy on A* guidance with and without it (the starts of results/screens/point_scratch/dev20_*);
 # (2) ft20 PGF-MAPPO fine-tuned a further STEPS env steps on the 20x20 dev bank with it, and (same budget) without;
 # (3) both fine-tunes on the same 1000 dev episodes, then on the Table I 20x20 maps.
 set -uo pipefail
@@ -20,8 +20,10 @@ ev() {  # out paired-reference args...
   cp /tmp/$O.log /tmp/$O/eval.log; tar czf $OUT/$O.tgz -C /tmp $O
   grep -E "^\| [a-zA-Z]" /tmp/$O.log | grep -v "^| method\|^| size"
 }
-ev dev_eval pgf_ft20 --methods pgf_ft20 pgf_ft20_los euclidean_ft20 \
+ev dev_eval pgf_ft20 --methods pgf_ft20 pgf_ft20_los euclidean_ft20 euclid_astar euclid_astar_los \
   --policy pgf_ft20=$F/pgf_mappo --policy pgf_ft20_los=$F/pgf_mappo --policy euclidean_ft20=$F/euclidean \
+  --policy euclid_astar=$F/euclidean --policy euclid_astar_los=$F/euclidean --switch euclid_astar:guidance=astar \
+  --switch euclid_astar_los:guidance=astar --switch euclid_astar_los:line_of_sight=true \
   --switch pgf_ft20_los:line_of_sight=true --sizes 20 --layout-set dev --episodes 1000
 ev dev_pid pid --methods pid --sizes 20 --layout-set dev --episodes 1000  # PID gets one row a call: the two pair offline
 ev dev_pid_los pid --methods pid --switch pid:line_of_sight=true --sizes 20 --layout-set dev --episodes 1000
