@@ -10,7 +10,8 @@ import pytest
 from pgf_mjx import checkpoint, evaluate
 
 ROOT = Path(__file__).resolve().parents[1]
-# Table I's policies (checkpoints/METHOD) and the 20x20 fine-tunes (checkpoints/ft20/METHOD)
+# Table I's policies (checkpoints/METHOD), the 20x20 fine-tunes (checkpoints/ft20/METHOD) and the 20x20
+# fine-tune with the line-of-sight shortcut (checkpoints/ft20/los/METHOD)
 COMMITTED = sorted(p.parent.relative_to(ROOT / "checkpoints").as_posix() for p in (ROOT / "checkpoints").rglob("policy.json"))
 
 
@@ -29,11 +30,14 @@ def test_committed_checkpoint_loads_and_its_runtime_step_equals_policy_step(name
     base = name.rsplit("/", 1)[-1]  # ft20/euclidean: the euclidean method, fine-tuned
     methods = [m for m, spec in evaluate.METHODS.items() if spec.checkpoint == base and not spec.switches]
     assert methods, f"checkpoints/{name}: no method of evaluate.METHODS uses a policy named {base}"
-    for m in methods:  # the policy's training switches are the method's (pgf_mjx.mappo.METHODS)
-        from pgf_mjx import mappo
+    from pgf_mjx import mappo
 
+    for m in methods:  # the policy's training switches are the method's (pgf_mjx.mappo.METHODS), but for
+        # the map switches a fine-tune may set (ft20/los: line_of_sight), which the policy file then records
         want = mappo.make_train_config("table1", method=m).pgf_switches if m in mappo.METHODS else None
         if want is not None:
+            if name.startswith("ft20/los/"):
+                want = {**want, "line_of_sight": True}
             assert policy.pgf_switches == want, (m, policy.pgf_switches)
     obs = 3.0 * jax.random.normal(jax.random.PRNGKey(1), (6, 53))
     h0 = 0.1 * jax.random.normal(jax.random.PRNGKey(2), (6, policy.nets.hidden_size))
