@@ -29,10 +29,15 @@ def device(folder: Path) -> str:
     return (d if isinstance(d, str) else ", ".join(d)).removeprefix("gpu:")
 
 
-def captures(folder: Path, method: str, size: int) -> list[bool]:
+def episodes(folder: Path, method: str, size: int) -> list[tuple[bool, int]]:
+    """(captured, steps) of each episode of a row, in episode order."""
     eps = [r for r in csv.DictReader((folder / "episodes.csv").open()) if r["method"] == method and int(r["size"]) == size]
     eps.sort(key=lambda r: int(r["episode"]))
-    return [r["captured"] == "True" for r in eps]
+    return [(r["captured"] == "True", int(r["steps"])) for r in eps]
+
+
+def captures(folder: Path, method: str, size: int) -> list[bool]:
+    return [c for c, _ in episodes(folder, method, size)]
 
 
 def row(folder: Path, method: str, size: int, name: str | None = None) -> tuple:
@@ -72,7 +77,8 @@ def table(title: str, lines: list[tuple], ref: tuple | None, note: str = "") -> 
 
 
 def identical(a: tuple, b: tuple) -> bool:
-    return captures(a[1], a[2], a[3]) == captures(b[1], b[2], b[3])
+    """Whether two rows have the same outcome and length in every episode."""
+    return episodes(a[1], a[2], a[3]) == episodes(b[1], b[2], b[3])
 
 
 def main() -> None:
@@ -144,13 +150,11 @@ def main() -> None:
         b = row(ROOT / "results/eval_ft20", {"pgf_ft20": "pgf_mappo_ft20"}.get(m, m), 20)
         if a[4]["starts"] != b[4]["starts"]:
             raise ValueError(f"{m}: eval20 and results/eval_ft20 ran on different starts")
-        ca, cb = captures(a[1], a[2], 20), captures(b[1], b[2], 20)
-        steps = lambda f, mm: [r["steps"] for r in sorted((r for r in csv.DictReader((f / "episodes.csv").open())  # noqa: E731
-                               if r["method"] == mm and r["size"] == "20"), key=lambda r: int(r["episode"]))]
-        differ = sum(x != y for x, y in zip(zip(ca, steps(a[1], a[2])), zip(cb, steps(b[1], b[2]))))
+        ea, eb = episodes(a[1], a[2], 20), episodes(b[1], b[2], 20)
+        differ = sum(x != y for x, y in zip(ea, eb))
         md.append(f"- {m}, Table I 20x20: {fmt_sr(a[4])} in `gpu/eval20` ({device(a[1])}, this session) and "
                   f"{fmt_sr(b[4])} in `results/eval_ft20` ({device(b[1])}, an earlier machine); {differ} of "
-                  f"{len(ca)} episodes differ in outcome or steps.")
+                  f"{len(ea)} episodes differ in outcome or steps.")
     md += ["- The same code on the 2-core CPU (`ft20_table1_20_cpu/`, at 556e979, and again at 147f8a3, before the "
            "line-of-sight commit) gave the same 200 outcomes and steps at both commits, so the change did not move them; "
            "the dev rows of the two cards (section 3) are identical. What differs between the two H100 "
