@@ -185,6 +185,14 @@ def main() -> None:
     n = sum(len(a) for _, a, _ in runs)
     md += [f"| pooled dev ({n} episodes) | {100 * pooled[0] / n:.1f}% | {100 * pooled[1] / n:.1f}% | - / {pooled[2]} / {pooled[3]}, "
            f"p = {mcnemar_p(pooled[2], pooled[3]):.2g} |"]
+    tf = [json.loads((HERE / "tf32_dev_cpu_s12" / m / "nudge.json").read_text())["rows"][0] for m in ("pgf_ft20", "pgf_ft20_los")]
+    if tf[0]["starts"] != tf[1]["starts"]:
+        raise ValueError("tf32_dev_cpu_s12: the two runs ran on different starts")
+    a, b = tf[0]["captured"], tf[1]["captured"]
+    both, ao, bo = (sum(x and y for x, y in zip(a, b)), sum(x and not y for x, y in zip(a, b)), sum(y and not x for x, y in zip(a, b)))
+    md.append(f"| dev, seed 12, 400 episodes, TF32-rounded products (`tf32_dev_cpu_s12/`, `python -m pgf_mjx.sensitivity "
+              f"--method pgf_mappo --checkpoints checkpoints/ft20[/los] --size 20 --episodes 400 --layout-set dev --seed 12 --tf32`) | "
+              f"{100 * tf[0]['sr']:.1f}% | {100 * tf[1]['sr']:.1f}% | {both} / {ao} / {bo}, p = {mcnemar_p(ao, bo):.2g} |")
     a = row(HERE / "ft20_table1_20_cpu", "pgf_ft20", 20)
     b = row(HERE / "ft20_los_table1_20_cpu", "pgf_ft20_los", 20)
     md += [f"| Table I 20x20, 200 episodes (`ft20_table1_20_cpu/`, `ft20_los_table1_20_cpu/`) | {fmt_sr(a[4])} | {fmt_sr(b[4])} | "
