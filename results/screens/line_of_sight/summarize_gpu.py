@@ -11,7 +11,7 @@ import csv
 import json
 from pathlib import Path
 
-from pgf_mjx.evaluate import mcnemar_p
+from pgf_mjx.evaluate import mcnemar_p, pair_counts
 
 HERE = Path(__file__).resolve().parent
 GPU = HERE / "gpu"
@@ -50,16 +50,22 @@ def fmt_sr(r: dict) -> str:
     return f"{100 * r['sr']:.1f}% ({100 * lo:.0f}-{100 * hi:.0f})"
 
 
-def pair(a: tuple, b: tuple) -> str:
-    """'both / a only / b only, p' of two rows on the same starts."""
+def fmt_pair(c: dict) -> str:
+    """'both / reference only / method only, p' of `evaluate.pair_counts`."""
+    return f"{c['both']} / {c['only_reference']} / {c['only_method']}, p = {c['mcnemar_p']:.2g}"
+
+
+def counts(a: tuple, b: tuple) -> dict:
+    """`evaluate.pair_counts` of two rows on the same starts."""
     (_, fa, ma, sa, ra), (_, fb, mb, sb, rb) = a, b
     if ra["starts"] != rb["starts"]:
         raise ValueError(f"{fa.name}:{ma} and {fb.name}:{mb} ran on different starts ({ra['starts']} vs {rb['starts']})")
-    ca, cb = captures(fa, ma, sa), captures(fb, mb, sb)
-    both = sum(x and y for x, y in zip(ca, cb))
-    ao = sum(x and not y for x, y in zip(ca, cb))
-    bo = sum(y and not x for x, y in zip(ca, cb))
-    return f"{both} / {ao} / {bo}, p = {mcnemar_p(ao, bo):.2g}"
+    return pair_counts(captures(fa, ma, sa), captures(fb, mb, sb))
+
+
+def pair(a: tuple, b: tuple) -> str:
+    """'both / a only / b only, p' of two rows on the same starts."""
+    return fmt_pair(counts(a, b))
 
 
 def table(title: str, lines: list[tuple], ref: tuple | None, note: str = "") -> list[str]:
@@ -112,11 +118,11 @@ def main() -> None:
     for s, dev, los, cell, t1 in seeds:
         a, b = row(dev, los, 20), row(dev, cell, 20)
         ta, tb = row(t1, los, 20), row(t1, cell, 20)
-        md.append(f"| {s} | {fmt_sr(a[4])} | {fmt_sr(b[4])} | {pair(a, b)} | {fmt_sr(ta[4])} ({device(t1)}) | {fmt_sr(tb[4])} | {pair(ta, tb)} |")
-        ca, cb = captures(dev, los, 20), captures(dev, cell, 20)
-        tot[0] += sum(x and not y for x, y in zip(ca, cb))
-        tot[1] += sum(y and not x for x, y in zip(ca, cb))
-        tot[2] += len(ca)
+        c = counts(a, b)
+        md.append(f"| {s} | {fmt_sr(a[4])} | {fmt_sr(b[4])} | {fmt_pair(c)} | {fmt_sr(ta[4])} ({device(t1)}) | {fmt_sr(tb[4])} | {pair(ta, tb)} |")
+        tot[0] += c["only_reference"]
+        tot[1] += c["only_method"]
+        tot[2] += c["episodes"]
     md += ["", f"Pooled over the three seeds' dev episodes ({tot[2]} pairs): with only {tot[0]}, without only {tot[1]}, "
            f"McNemar p = {mcnemar_p(tot[0], tot[1]):.2g} (seeds treated as fixed).", ""]
 
@@ -178,21 +184,19 @@ def main() -> None:
                      f"`python -m pgf_mjx.evaluate {' '.join('--policy ' + x for x in args['policy'])} ...`)",
                      captures(f, "pgf_ft20", 20), captures(f, "pgf_ft20_los", 20)))
     for name, a, b in runs:
-        both, ao, bo = (sum(x and y for x, y in zip(a, b)), sum(x and not y for x, y in zip(a, b)), sum(y and not x for x, y in zip(a, b)))
-        for i, v in enumerate((sum(a), sum(b), ao, bo)):
+        c = pair_counts(a, b)
+        for i, v in enumerate((sum(a), sum(b), c["only_reference"], c["only_method"])):
             pooled[i] += v
-        md.append(f"| {name} | {100 * sum(a) / len(a):.1f}% | {100 * sum(b) / len(b):.1f}% | {both} / {ao} / {bo}, p = {mcnemar_p(ao, bo):.2g} |")
+        md.append(f"| {name} | {100 * sum(a) / len(a):.1f}% | {100 * sum(b) / len(b):.1f}% | {fmt_pair(c)} |")
     n = sum(len(a) for _, a, _ in runs)
     md += [f"| pooled dev ({n} episodes) | {100 * pooled[0] / n:.1f}% | {100 * pooled[1] / n:.1f}% | - / {pooled[2]} / {pooled[3]}, "
            f"p = {mcnemar_p(pooled[2], pooled[3]):.2g} |"]
     tf = [json.loads((HERE / "tf32_dev_cpu_s12" / m / "nudge.json").read_text())["rows"][0] for m in ("pgf_ft20", "pgf_ft20_los")]
     if tf[0]["starts"] != tf[1]["starts"]:
         raise ValueError("tf32_dev_cpu_s12: the two runs ran on different starts")
-    a, b = tf[0]["captured"], tf[1]["captured"]
-    both, ao, bo = (sum(x and y for x, y in zip(a, b)), sum(x and not y for x, y in zip(a, b)), sum(y and not x for x, y in zip(a, b)))
     md.append(f"| dev, seed 12, 400 episodes, TF32-rounded products (`tf32_dev_cpu_s12/`, `python -m pgf_mjx.sensitivity "
               f"--method pgf_mappo --checkpoints checkpoints/ft20[/los] --size 20 --episodes 400 --layout-set dev --seed 12 --tf32`) | "
-              f"{100 * tf[0]['sr']:.1f}% | {100 * tf[1]['sr']:.1f}% | {both} / {ao} / {bo}, p = {mcnemar_p(ao, bo):.2g} |")
+              f"{100 * tf[0]['sr']:.1f}% | {100 * tf[1]['sr']:.1f}% | {fmt_pair(pair_counts(tf[0]['captured'], tf[1]['captured']))} |")
     a = row(HERE / "ft20_table1_20_cpu", "pgf_ft20", 20)
     b = row(HERE / "ft20_los_table1_20_cpu", "pgf_ft20_los", 20)
     md += [f"| Table I 20x20, 200 episodes (`ft20_table1_20_cpu/`, `ft20_los_table1_20_cpu/`) | {fmt_sr(a[4])} | {fmt_sr(b[4])} | "
