@@ -704,7 +704,7 @@ class PGFEnv:
         dist = field[jp.arange(n), own[:, 0], own[:, 1]]
         reachable = planned & (dist < astar.UNREACHABLE)
         # the straight line to the current sub-goal, which several cases below take
-        goal_dir, goal_dist = astar.unit_vector(goal - xy), jp.linalg.norm(goal - xy, axis=-1)
+        goal_dir, goal_dist = astar.unit_vector(goal - xy), astar.euclidean_distance(xy, goal)
         goal_path = _straight(xy, goal, path.shape[1])
         # no path (goal walled off in the map, or the agent's cell was blocked at plan time), or no
         # plan yet (a fresh episode before the next tick): head straight for the goal
@@ -715,7 +715,7 @@ class PGFEnv:
         h = layer.hfsm
         close = (h.mode == hfsm.PURSUIT) & (h.lkp_age == 0) & (goal_dist < cfg.direct_radius)
         direction = jp.where(close[:, None], goal_dir, direction)
-        euclid = jp.linalg.norm(jp.where(planned[:, None], plan_goal, goal) - xy, axis=-1)
+        euclid = astar.euclidean_distance(xy, jp.where(planned[:, None], plan_goal, goal))
         waypoint = jp.where(reachable[:, None], w_star, jp.where(planned[:, None], plan_goal, goal))
         distance = jp.where(reachable, dist, euclid)
         path = jp.where(planned[:, None, None], path, goal_path)
