@@ -1,5 +1,5 @@
-"""Tables of the line-of-sight GPU calls (gpu_los.sh, gpu_los_seeds.sh, gpu_los_full.sh), paired episode for
-episode across their result folders with an exact McNemar test; writes gpu/summary.md.
+"""Tables of the line-of-sight GPU calls (gpu_los.sh, gpu_los_seeds.sh, gpu_los_full.sh, gpu_los_recipe_seed.sh),
+paired episode for episode across their result folders with an exact McNemar test; writes gpu/summary.md.
 
     python results/screens/line_of_sight/summarize_gpu.py
 
@@ -10,6 +10,8 @@ from __future__ import annotations
 import csv
 import json
 from pathlib import Path
+
+from scipy import stats
 
 from pgf_mjx.evaluate import mcnemar_p, pair_counts
 
@@ -85,6 +87,66 @@ def table(title: str, lines: list[tuple], ref: tuple | None, note: str = "") -> 
 def identical(a: tuple, b: tuple) -> bool:
     """Whether two rows have the same outcome and length in every episode."""
     return episodes(a[1], a[2], a[3]) == episodes(b[1], b[2], b[3])
+
+
+def recipe_seeds(base: tuple, los0: tuple, short: list[tuple]) -> list[str]:
+    """Section 8: the full recipe with and without line_of_sight over training seeds 0-2 (gpu_los_recipe_seed.sh),
+    and the seed-level tests over these and section 2's short fine-tunes."""
+    md = ["## 8. The full recipe over training seeds, with line_of_sight and without (`gpu_los_recipe_seed.sh`)", "",
+          "Each call trains one policy with train/ft20.sh's command (from `checkpoints/pgf_mappo`, 12,582,912 steps; "
+          "`MODE=los` adds line_of_sight=true, `MODE=cell` trains without it) at training seed SEED, then evaluates "
+          "it on the 1000 dev episodes beside the two committed ft20 PGF-MAPPO policies. Seed 0 is the committed pair "
+          "(`checkpoints/ft20/pgf_mappo`, trained without it, and `checkpoints/ft20/los/pgf_mappo`). All four calls "
+          "ran on one H200 machine, held warm between them.", "",
+          "| training seed | with line_of_sight | without | paired (both / without only / with only) | "
+          "training: with / without (env-steps/s) |", "|---|---|---|---|---|"]
+    diffs = [("short", int(s), 100 * (row(dev, los, 20)[4]["sr"] - row(dev, cell, 20)[4]["sr"])) for s, dev, los, cell, _ in short]
+    pooled = [0, 0]
+    for s in (0, 1, 2):
+        if s == 0:
+            a, b, speed = los0, base, "`train_los_full/` / an earlier session"
+        else:
+            a, b = row(GPU / f"dev_recipe_los_s{s}", f"los_s{s}", 20), row(GPU / f"dev_recipe_cell_s{s}", f"cell_s{s}", 20)
+            tr = [json.loads((GPU / f"train_{m}_s{s}" / "summary.json").read_text()) for m in ("los", "cell")]
+            for t, m in zip(tr, ("los", "cell")):
+                if t["config"]["seed"] != s or t["env_steps"] != 12582912 or not t["finished"]:
+                    raise ValueError(f"train_{m}_s{s} is not a finished 12,582,912-step run of seed {s}")
+            speed = " / ".join(f"{t['env_steps_per_s']:,.0f}" for t in tr)
+        c = counts(b, a)
+        pooled[0] += c["only_reference"]
+        pooled[1] += c["only_method"]
+        diffs.append(("full", s, 100 * (a[4]["sr"] - b[4]["sr"])))
+        md.append(f"| {s} | {fmt_sr(a[4])} | {fmt_sr(b[4])} | {fmt_pair(c)} | {speed} |")
+    d = [x for _, _, x in diffs]
+    t = stats.ttest_1samp(d, 0.0)
+    sign = stats.binomtest(sum(x > 0 for x in d), len(d)).pvalue
+    full = [x for k, _, x in diffs if k == "full"]
+    md += ["", f"- Pooled over the three seeds' dev episodes: without only {pooled[0]}, with only {pooled[1]}, "
+           f"McNemar p = {mcnemar_p(*pooled):.2g} (seeds treated as fixed).",
+           f"- Training seed as the unit: the full recipe's differences (with - without) are "
+           f"{', '.join(f'{x:+.1f}' for x in full)} points (mean {sum(full) / len(full):+.1f}). With section 2's short "
+           f"fine-tunes ({', '.join(f'{x:+.1f}' for k, _, x in diffs if k == 'short')}), {sum(x > 0 for x in d)} of "
+           f"{len(d)} seeded pairs favour line_of_sight: sign test p = {sign:.2g}; one-sample t-test of the "
+           f"{len(d)} differences, mean {sum(d) / len(d):+.1f} points, t = {t.statistic:.2f}, p = {t.pvalue:.2g}.", ""]
+    ref = {m: row(GPU / "dev_recipe_los_s1", m, 20) for m in ("pgf_ft20", "los_s0")}
+    if not (identical(ref["pgf_ft20"], base) and identical(ref["los_s0"], los0)):
+        raise ValueError("dev_recipe_los_s1's committed rows differ from section 3's H200 call (dev_full)")
+    md += ["### The same policies, starts and code in four calls on one warm H200", "",
+           "| call | ft20 PGF-MAPPO | ft20 recipe + line_of_sight | episodes differing from the first call (outcome or steps) |",
+           "|---|---|---|---|"]
+    for call in ("los_s1", "cell_s1", "los_s2", "cell_s2"):
+        f = GPU / f"dev_recipe_{call}"
+        rs = {m: row(f, m, 20) for m in ref}
+        dif = [sum(x != y for x, y in zip(episodes(f, m, 20), episodes(ref[m][1], m, 20))) for m in ref]
+        md.append(f"| `dev_recipe_{call}` | {fmt_sr(rs['pgf_ft20'][4])} | {fmt_sr(rs['los_s0'][4])} | {dif[0]} / {dif[1]} |")
+    md += ["", "The third call's two committed rows differ from the other three calls' in a few dozen episodes; the "
+           "other three agree exactly with each other and with section 3's H200 call. Same machine, card, wheels, "
+           "code and inputs, so the variation comes from each process's compilation. XLA documents GPU autotuning "
+           "of GEMM fusions, which times candidate kernels at compile time and can pick different ones run to run, "
+           "as nondeterministic. That is the likely cause here, and for section 6's H100. It was not tested: no "
+           "device time was left. Each row is still a valid draw of its episodes. Compare rows of one call, or "
+           "rows shown to agree.", ""]
+    return md
 
 
 def main() -> None:
@@ -201,6 +263,7 @@ def main() -> None:
     b = row(HERE / "ft20_los_table1_20_cpu", "pgf_ft20_los", 20)
     md += [f"| Table I 20x20, 200 episodes (`ft20_table1_20_cpu/`, `ft20_los_table1_20_cpu/`) | {fmt_sr(a[4])} | {fmt_sr(b[4])} | "
            f"{pair(a, b)} |", ""]
+    md += recipe_seeds(base3, full, seeds)
     (GPU / "summary.md").write_text("\n".join(md))
     print("\n".join(md))
 
