@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # One self-contained GPU call (run from the repository root, carrying .whl; ~330 s on an H200, ~400 s on an H100),
-# queued, not yet run: does the full ft20 recipe's gain with line_of_sight (checkpoints/ft20/los/pgf_mappo, seed 0:
+# run for seeds 1 and 2 of each mode (four H200 calls; gpu/summary.md section 8): does the full ft20 recipe's gain with line_of_sight (checkpoints/ft20/los/pgf_mappo, seed 0:
 # 59.9% vs 54.7% on 1000 dev 20x20 episodes) hold for other training seeds? One training a call:
 # MODE=los (line_of_sight=true) or MODE=cell (without), training seed SEED (default 1), evaluated on the same dev
 # episodes beside the two committed ft20 PGF-MAPPO policies (dev rows pair across calls and cards by starts hash).
