@@ -171,6 +171,19 @@ def starts_digest(lay, pose, keys) -> str:
     return h.hexdigest()[:16]
 
 
+def episodes_digest(captured, steps) -> str:
+    """A short hash of a row's outcomes: captured and steps of each episode, in episode order. Two
+    rows with the same starts hash and the same digest ran the same episodes the same way."""
+    import numpy as np
+
+    captured, steps = np.asarray(captured), np.asarray(steps)
+    if captured.shape != steps.shape or captured.ndim != 1:
+        raise ValueError(f"captured and steps must be one value per episode, got shapes {captured.shape} and {steps.shape}")
+    h = hashlib.sha256(np.ascontiguousarray(captured.astype(np.uint8)).tobytes())
+    h.update(np.ascontiguousarray(steps.astype(np.int64)).tobytes())
+    return h.hexdigest()[:16]
+
+
 _COMPILED: dict = {}  # (size, layouts, episodes, steps, switches, network) -> (env, jitted rollout, compiled)
 
 
@@ -337,7 +350,9 @@ def evaluate(methods: list[str], sizes: list[int], episodes: int, layouts: int =
                    **rule_eval.summarise(res["captured"], res["steps"], res["collisions"]),
                    "paper_sr": paper.get(m, {}).get(size, (None, None))[0],
                    "paper_steps": paper.get(m, {}).get(size, (None, None))[1],
-                   "switches": switches, "starts": res["starts"], "compile_s": res["compile_s"], "run_s": res["run_s"],
+                   "switches": switches, "starts": res["starts"],
+                   "episodes_digest": episodes_digest(res["captured"], res["steps"]),
+                   "compile_s": res["compile_s"], "run_s": res["run_s"],
                    "env_steps_per_s": episodes * steps / res["run_s"]}
             recs = [{"method": m, "size": size, "episode": i, "layout": int(res["layout"][i]),
                      "captured": bool(res["captured"][i]), "steps": int(res["steps"][i]),
@@ -627,7 +642,8 @@ def main(argv=None) -> None:
         rows.append(row)
         records.extend(recs)
         write(out, meta, rows, records)
-        print(json.dumps({k: row[k] for k in ("method", "size", "sr", "mean_steps", "collision_rate", "compile_s", "run_s")}),
+        print(json.dumps({k: row[k] for k in ("method", "size", "sr", "mean_steps", "collision_rate", "starts", "episodes_digest",
+                                              "compile_s", "run_s")}),
               flush=True)
 
     t0 = time.perf_counter()

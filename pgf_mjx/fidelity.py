@@ -170,7 +170,7 @@ def main(argv: list[str] | None = None) -> None:
         ap.error(str(e))
     result = run(args.size, args.envs, args.steps, args.seed, args.family, args.tf32)
     result.update(
-        **rule_eval.device_meta(), host=platform.node(), jax=jax.__version__, mujoco=mujoco.__version__,
+        **rule_eval.device_meta(), host=platform.node(), mujoco=mujoco.__version__,
         args={k: (str(v) if isinstance(v, Path) else v) for k, v in vars(args).items()},
     )
     args.out.parent.mkdir(parents=True, exist_ok=True)

@@ -77,13 +77,17 @@ def table_cells(r: dict) -> str:
 
 
 def device_meta() -> dict:
-    """What a results file records of the device: "platform:kind", and JAX's default float32 matmul
-    precision (`JAX_DEFAULT_MATMUL_PRECISION`; "default" is the backend's own: reduced (TF32) on
-    recent NVIDIA GPUs, full on CPUs), since a device's rounding moves the episodes."""
+    """What a results file records of the device and what compiles for it, since both move the
+    episodes: "platform:kind"; JAX's default float32 matmul precision (`JAX_DEFAULT_MATMUL_PRECISION`;
+    "default" is the backend's own: reduced (TF32) on recent NVIDIA GPUs, full on CPUs); the JAX
+    version; and the `XLA_FLAGS` in force (GPU autotuning flags among them)."""
+    import os
+
     import jax
 
     d = jax.devices()[0]
-    return {"device": f"{d.platform}:{d.device_kind}", "matmul_precision": str(jax.config.jax_default_matmul_precision or "default")}
+    return {"device": f"{d.platform}:{d.device_kind}", "matmul_precision": str(jax.config.jax_default_matmul_precision or "default"),
+            "jax": jax.__version__, "xla_flags": os.environ.get("XLA_FLAGS", "")}
 
 
 def make_envs(size: int, layouts: int, pgf_overrides: dict, env_overrides: dict | None = None):

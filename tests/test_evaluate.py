@@ -84,12 +84,25 @@ def test_evaluation_is_deterministic_and_shares_starts():
     a = [(r["captured"], r["steps"], r["collisions"]) for r in records if r["method"] == "pgf_mappo"]
     b = [(r["captured"], r["steps"], r["collisions"]) for r in records if r["method"] == "again"]
     assert a == b and len(a) == 3
+    assert rows[0]["episodes_digest"] == rows[1]["episodes_digest"] == evaluate.episodes_digest(
+        [c for c, _, _ in a], [s for _, s, _ in a])
     assert all(0 < s <= 24 for _, s, _ in a)  # the episodes ran (frozen once done)
     rows2, records2 = evaluate.evaluate(["pgf_mappo"], **kw)
     assert [r for r in records2] == [r for r in records if r["method"] == "pgf_mappo"]
     assert rows2[0]["starts"] == rows[0]["starts"]
     other = evaluate.Evaluator(10, 3, 4, 24, seed=4)
     assert evaluate.starts_digest(other.lay, other.pose, other.keys) != rows[0]["starts"]
+
+
+def test_episodes_digest_changes_with_any_outcome_or_length():
+    cap, steps = [True, False, True], [40, 512, 77]
+    d = evaluate.episodes_digest(cap, steps)
+    assert evaluate.episodes_digest(np.array(cap), np.array(steps, np.int32)) == d  # dtypes do not matter
+    assert evaluate.episodes_digest([True, True, True], steps) != d
+    assert evaluate.episodes_digest(cap, [40, 512, 78]) != d
+    assert evaluate.episodes_digest(cap[::-1], steps[::-1]) != d  # episode order does
+    with pytest.raises(ValueError, match="one value per episode"):
+        evaluate.episodes_digest(cap, steps[:2])
 
 
 def test_switches_are_set_over_a_methods_own(monkeypatch):
@@ -180,7 +193,8 @@ def test_boulders_family_runs_on_its_own_layouts_and_never_lands_in_table_one(tm
     def ran(methods, sizes, episodes, layouts, steps, seed, checkpoints, policies, on_row, layout_set, switches, family):
         calls.append(family)
         on_row({"method": "pid", "label": "PID (Rule)", "size": 15, **rule_eval.summarise([True, False], [10, 512], [0, 1]),
-                "paper_sr": None, "paper_steps": None, "compile_s": 1.0, "run_s": 2.0, "env_steps_per_s": 100.0}, [])
+                "paper_sr": None, "paper_steps": None, "starts": "s", "episodes_digest": "d", "compile_s": 1.0, "run_s": 2.0,
+                "env_steps_per_s": 100.0}, [])
         return [], []
 
     monkeypatch.setattr(evaluate, "evaluate", ran)

@@ -62,14 +62,18 @@ def test_overrides_parse_as_literals_and_bench_checks_them_first(capsys, monkeyp
     assert "auto_reset" in capsys.readouterr().err
 
 
-def test_device_meta_records_the_matmul_precision():
+def test_device_meta_records_the_matmul_precision_and_xla_flags(monkeypatch):
     import jax
 
     before = jax.config.jax_default_matmul_precision
+    monkeypatch.setenv("XLA_FLAGS", "--xla_gpu_autotune_level=0")
     try:
         jax.config.update("jax_default_matmul_precision", None)
-        assert rule_eval.device_meta() == {"device": "cpu:cpu", "matmul_precision": "default"}
+        assert rule_eval.device_meta() == {"device": "cpu:cpu", "matmul_precision": "default", "jax": jax.__version__,
+                                           "xla_flags": "--xla_gpu_autotune_level=0"}
         jax.config.update("jax_default_matmul_precision", "highest")
         assert rule_eval.device_meta()["matmul_precision"] == "highest"
+        monkeypatch.delenv("XLA_FLAGS")
+        assert rule_eval.device_meta()["xla_flags"] == ""
     finally:
         jax.config.update("jax_default_matmul_precision", before)

@@ -5,7 +5,7 @@
 # section 6: 4 of 200 Table I episodes on an H100)? The same 1000-episode dev evaluation of ft20 PGF-MAPPO runs in
 # separate processes: R times as shipped (each dumping its autotuning picks), R times with autotuning off
 # (--xla_gpu_autotune_level=0) and twice with --xla_gpu_deterministic_ops=true. The table gives each run's SR,
-# a hash of its episodes (outcome and steps), a hash of its autotuning picks, and its speed.
+# its episodes digest (outcome and steps of every episode), a hash of its autotuning picks, and its speed.
 set -uo pipefail
 source results/screens/line_of_sight/gpu_preamble.sh
 R=${R:-3}
@@ -21,7 +21,7 @@ for r in $(seq $R); do run autotune0_$r "--xla_gpu_autotune_level=0"; done
 for r in 1 2; do run deterministic_$r "--xla_gpu_deterministic_ops=true"; done
 tar czf $OUT/det.tgz -C /tmp det
 python3 - <<'PY'
-import csv, hashlib, json, pathlib
+import hashlib, json, pathlib
 D = pathlib.Path("/tmp/det")
 print("| run | SR | episodes hash | autotune picks hash | run s | env-steps/s |\n|---|---|---|---|---|---|")
 for f in sorted(p for p in D.iterdir() if p.is_dir()):
@@ -29,8 +29,7 @@ for f in sorted(p for p in D.iterdir() if p.is_dir()):
         row = json.loads((f / "table1.json").read_text())["rows"][0]
     except (OSError, ValueError, IndexError) as e:
         print(f"| {f.name} | failed: {type(e).__name__} | | | | |"); continue
-    eps = sorted((int(r["episode"]), r["captured"], r["steps"]) for r in csv.DictReader((f / "episodes.csv").open()))
-    h = hashlib.sha1(repr(eps).encode()).hexdigest()[:10]
+    h = row["episodes_digest"]  # evaluate.episodes_digest: captured and steps of every episode
     at = D / f"autotune_{f.name.rsplit('_', 1)[1]}.txt" if f.name.startswith("default") else None
     ah = hashlib.sha1(at.read_bytes()).hexdigest()[:10] if at and at.exists() else "-"
     print(f"| {f.name} | {100 * row['sr']:.1f}% | {h} | {ah} | {row['run_s']:.1f} | {row['env_steps_per_s']:,.0f} |")
