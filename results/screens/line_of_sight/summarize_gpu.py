@@ -128,27 +128,35 @@ def recipe_seeds(base: tuple, los0: tuple, short: list[tuple]) -> list[str]:
            f"fine-tunes ({', '.join(f'{x:+.1f}' for k, _, x in diffs if k == 'short')}), {sum(x > 0 for x in d)} of "
            f"{len(d)} seeded pairs favour line_of_sight: sign test p = {sign:.2g}; one-sample t-test of the "
            f"{len(d)} differences, mean {sum(d) / len(d):+.1f} points, t = {t.statistic:.2f}, p = {t.pvalue:.2g}.", ""]
-    cpu, cpu0 = HERE / "recipe_seeds_dev_cpu_s12", HERE / "ft20_los_dev_cpu_s12"
-    md += ["### The same six policies on the 2-core CPU (dev seed 12, 400 episodes)", "",
-           f"Seed 0's rows are section 7's `{cpu0.name}/`; seeds 1-2 ran in `{cpu.name}/` "
-           "(`python -m pgf_mjx.evaluate --methods los_s1 cell_s1 los_s2 cell_s2 --policy NAME=FOLDER ... --sizes 20 "
-           "--layout-set dev --episodes 400 --seed 12`, the GPU runs' policies). Other starts than the GPU rows'.", "",
-           "| training seed | with line_of_sight | without | paired (both / without only / with only) |", "|---|---|---|---|"]
-    cpu_diffs, cpu_pooled = [], [0, 0]
-    for s, (fa, ma), (fb, mb) in ((0, (cpu0, "pgf_ft20_los"), (cpu0, "pgf_ft20")),
-                                  (1, (cpu, "los_s1"), (cpu, "cell_s1")), (2, (cpu, "los_s2"), (cpu, "cell_s2"))):
-        a, b = row(fa, ma, 20), row(fb, mb, 20)
-        c = counts(b, a)
-        cpu_pooled[0] += c["only_reference"]
-        cpu_pooled[1] += c["only_method"]
-        cpu_diffs.append(100 * (a[4]["sr"] - b[4]["sr"]))
-        md.append(f"| {s} | {fmt_sr(a[4])} | {fmt_sr(b[4])} | {fmt_pair(c)} |")
-    md += ["", f"Differences (with - without): {', '.join(f'{x:+.1f}' for x in cpu_diffs)} points; pooled, without only "
-           f"{cpu_pooled[0]}, with only {cpu_pooled[1]}, McNemar p = {mcnemar_p(*cpu_pooled):.2g} (seeds fixed).", ""]
+    folders = sorted(HERE.glob("recipe_seeds_dev_cpu_s*"))
+    cpu_seeds = [int(f.name.rsplit("_s", 1)[1]) for f in folders]
+    md += ["### The same six policies on the 2-core CPU (400 dev episodes per starts seed)", "",
+           f"Seed 0's rows are section 7's `ft20_los_dev_cpu_s*/`; seeds 1-2 ran in "
+           f"{', '.join(f'`{f.name}/`' for f in folders)} (`python -m pgf_mjx.evaluate --methods los_s1 cell_s1 los_s2 "
+           "cell_s2 --policy NAME=FOLDER ... --sizes 20 --layout-set dev --episodes 400 --seed SEED`, the GPU runs' "
+           "policies). Other starts than the GPU rows'.", "",
+           "| training seed | starts seed | with line_of_sight | without | paired (both / without only / with only) |",
+           "|---|---|---|---|---|"]
+    cpu_diffs, cpu_pooled = {}, [0, 0]
+    for s in (0, 1, 2):
+        for seed, cpu in zip(cpu_seeds, folders):
+            cpu0 = HERE / f"ft20_los_dev_cpu_s{seed}"
+            (fa, ma), (fb, mb) = ((cpu0, "pgf_ft20_los"), (cpu0, "pgf_ft20")) if s == 0 else ((cpu, f"los_s{s}"), (cpu, f"cell_s{s}"))
+            a, b = row(fa, ma, 20), row(fb, mb, 20)
+            c = counts(b, a)
+            cpu_pooled[0] += c["only_reference"]
+            cpu_pooled[1] += c["only_method"]
+            cpu_diffs.setdefault(s, []).append((c["only_method"] - c["only_reference"], c["episodes"]))
+            md.append(f"| {s} | {seed} | {fmt_sr(a[4])} | {fmt_sr(b[4])} | {fmt_pair(c)} |")
+    per_seed = [100 * sum(d for d, _ in v) / sum(n for _, n in v) for v in cpu_diffs.values()]
+    md += ["", f"Differences (with - without) per training seed, over its {len(folders)} starts seeds: "
+           f"{', '.join(f'{x:+.1f}' for x in per_seed)} points; pooled, without only {cpu_pooled[0]}, with only "
+           f"{cpu_pooled[1]}, McNemar p = {mcnemar_p(*cpu_pooled):.2g} (seeds fixed).", ""]
     t2 = row(HERE / "los_s2_table1_20_cpu", "los_s2", 20)
     t0 = row(HERE / "ft20_table1_20_cpu", "pgf_ft20", 20)
     tl = row(HERE / "ft20_los_table1_20_cpu", "pgf_ft20_los", 20)
-    md += [f"Seed 2's line-of-sight policy, the best on dev on both devices, on the Table I 20x20 maps on the same CPU "
+    md += [f"Seed 2's line-of-sight policy, the best on the GPU's dev episodes (and on the CPU's seed 12, which "
+           f"had run when it was chosen), on the Table I 20x20 maps on the same CPU "
            f"(`los_s2_table1_20_cpu/`, 200 episodes): {fmt_sr(t2[4])}, against {fmt_sr(t0[4])} for ft20 PGF-MAPPO "
            f"({pair(t0, t2)}) and {fmt_sr(tl[4])} for seed 0's ({pair(tl, t2)}). Its policy file is not committed.", ""]
     ref = {m: row(GPU / "dev_recipe_los_s1", m, 20) for m in ("pgf_ft20", "los_s0")}
