@@ -152,13 +152,23 @@ def recipe_seeds(base: tuple, los0: tuple, short: list[tuple]) -> list[str]:
     md += ["", f"Differences (with - without) per training seed, over its {len(folders)} starts seeds: "
            f"{', '.join(f'{x:+.1f}' for x in per_seed)} points; pooled, without only {cpu_pooled[0]}, with only "
            f"{cpu_pooled[1]}, McNemar p = {mcnemar_p(*cpu_pooled):.2g} (seeds fixed).", ""]
-    t2 = row(HERE / "los_s2_table1_20_cpu", "los_s2", 20)
-    t0 = row(HERE / "ft20_table1_20_cpu", "pgf_ft20", 20)
-    tl = row(HERE / "ft20_los_table1_20_cpu", "pgf_ft20_los", 20)
-    md += [f"Seed 2's line-of-sight policy, the best on the GPU's dev episodes (and on the CPU's seed 12, which "
-           f"had run when it was chosen), on the Table I 20x20 maps on the same CPU "
-           f"(`los_s2_table1_20_cpu/`, 200 episodes): {fmt_sr(t2[4])}, against {fmt_sr(t0[4])} for ft20 PGF-MAPPO "
-           f"({pair(t0, t2)}) and {fmt_sr(tl[4])} for seed 0's ({pair(tl, t2)}). Its policy file is not committed.", ""]
+    t1 = HERE / "recipe_seeds_table1_20_cpu"
+    md += ["### The same six policies on the Table I 20x20 maps, 2-core CPU (200 episodes each)", "",
+           "Seed 2's line-of-sight policy was run first (`los_s2_table1_20_cpu/`), as the best on the GPU's dev "
+           "episodes and on the CPU's seed 12 (the only CPU dev seed that had run); the other three of seeds 1-2 "
+           f"then in `{t1.name}/` (`python -m pgf_mjx.evaluate --methods los_s1 cell_s1 cell_s2 --policy NAME=FOLDER "
+           "... --sizes 20 --episodes 200`); seed 0's are section 7's.", "",
+           "| training seed | with line_of_sight | without | paired (both / without only / with only) |", "|---|---|---|---|"]
+    t1_pooled = [0, 0]
+    for s, a, b in ((0, row(HERE / "ft20_los_table1_20_cpu", "pgf_ft20_los", 20), row(HERE / "ft20_table1_20_cpu", "pgf_ft20", 20)),
+                    (1, row(t1, "los_s1", 20), row(t1, "cell_s1", 20)),
+                    (2, row(HERE / "los_s2_table1_20_cpu", "los_s2", 20), row(t1, "cell_s2", 20))):
+        c = counts(b, a)
+        t1_pooled[0] += c["only_reference"]
+        t1_pooled[1] += c["only_method"]
+        md.append(f"| {s} | {fmt_sr(a[4])} | {fmt_sr(b[4])} | {fmt_pair(c)} |")
+    md += ["", f"Pooled: without only {t1_pooled[0]}, with only {t1_pooled[1]}, McNemar p = {mcnemar_p(*t1_pooled):.2g} "
+           "(seeds fixed). The policy files of seeds 1-2 are not committed.", ""]
     ref = {m: row(GPU / "dev_recipe_los_s1", m, 20) for m in ("pgf_ft20", "los_s0")}
     if not (identical(ref["pgf_ft20"], base) and identical(ref["los_s0"], los0)):
         raise ValueError("dev_recipe_los_s1's committed rows differ from section 3's H200 call (dev_full)")
