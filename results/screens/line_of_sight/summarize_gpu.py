@@ -65,6 +65,12 @@ def counts(a: tuple, b: tuple) -> dict:
     return pair_counts(captures(fa, ma, sa), captures(fb, mb, sb))
 
 
+def pool(cs: list[dict]) -> dict:
+    """Several `evaluate.pair_counts` summed into one (seeds or runs taken as fixed), p recomputed."""
+    n = {k: sum(c[k] for c in cs) for k in ("episodes", "both", "only_reference", "only_method", "neither")}
+    return {**n, "mcnemar_p": mcnemar_p(n["only_reference"], n["only_method"])}
+
+
 def pair(a: tuple, b: tuple) -> str:
     """'both / a only / b only, p' of two rows on the same starts."""
     return fmt_pair(counts(a, b))
@@ -84,6 +90,14 @@ def table(title: str, lines: list[tuple], ref: tuple | None, note: str = "") -> 
     return out + [""]
 
 
+def differing(a: tuple, b: tuple) -> int:
+    """How many episodes of two rows on the same episodes differ in outcome or length."""
+    ea, eb = episodes(a[1], a[2], a[3]), episodes(b[1], b[2], b[3])
+    if len(ea) != len(eb):
+        raise ValueError(f"{a[1].name}:{a[2]} and {b[1].name}:{b[2]} have {len(ea)} and {len(eb)} episodes")
+    return sum(x != y for x, y in zip(ea, eb))
+
+
 def identical(a: tuple, b: tuple) -> bool:
     """Whether two rows have the same outcome and length in every episode."""
     return episodes(a[1], a[2], a[3]) == episodes(b[1], b[2], b[3])
@@ -101,7 +115,7 @@ def recipe_seeds(base: tuple, los0: tuple, short: list[tuple]) -> list[str]:
           "| training seed | with line_of_sight | without | paired (both / without only / with only) | "
           "training: with / without (env-steps/s) |", "|---|---|---|---|---|"]
     diffs = [("short", int(s), 100 * (row(dev, los, 20)[4]["sr"] - row(dev, cell, 20)[4]["sr"])) for s, dev, los, cell, _ in short]
-    pooled = [0, 0]
+    cs = []
     for s in (0, 1, 2):
         if s == 0:
             a, b, speed = los0, base, "`train_los_full/` / an earlier session"
@@ -113,16 +127,16 @@ def recipe_seeds(base: tuple, los0: tuple, short: list[tuple]) -> list[str]:
                     raise ValueError(f"train_{m}_s{s} is not a finished 12,582,912-step run of seed {s}")
             speed = " / ".join(f"{t['env_steps_per_s']:,.0f}" for t in tr)
         c = counts(b, a)
-        pooled[0] += c["only_reference"]
-        pooled[1] += c["only_method"]
+        cs.append(c)
         diffs.append(("full", s, 100 * (a[4]["sr"] - b[4]["sr"])))
         md.append(f"| {s} | {fmt_sr(a[4])} | {fmt_sr(b[4])} | {fmt_pair(c)} | {speed} |")
     d = [x for _, _, x in diffs]
     t = stats.ttest_1samp(d, 0.0)
     sign = stats.binomtest(sum(x > 0 for x in d), len(d)).pvalue
     full = [x for k, _, x in diffs if k == "full"]
-    md += ["", f"- Pooled over the three seeds' dev episodes: without only {pooled[0]}, with only {pooled[1]}, "
-           f"McNemar p = {mcnemar_p(*pooled):.2g} (seeds treated as fixed).",
+    pooled = pool(cs)
+    md += ["", f"- Pooled over the three seeds' dev episodes: without only {pooled['only_reference']}, with only "
+           f"{pooled['only_method']}, McNemar p = {pooled['mcnemar_p']:.2g} (seeds treated as fixed).",
            f"- Training seed as the unit: the full recipe's differences (with - without) are "
            f"{', '.join(f'{x:+.1f}' for x in full)} points (mean {sum(full) / len(full):+.1f}). With section 2's short "
            f"fine-tunes ({', '.join(f'{x:+.1f}' for k, _, x in diffs if k == 'short')}), {sum(x > 0 for x in d)} of "
@@ -137,21 +151,22 @@ def recipe_seeds(base: tuple, los0: tuple, short: list[tuple]) -> list[str]:
            "policies). Other starts than the GPU rows'.", "",
            "| training seed | starts seed | with line_of_sight | without | paired (both / without only / with only) |",
            "|---|---|---|---|---|"]
-    cpu_diffs, cpu_pooled = {}, [0, 0]
+    by_seed = {}
     for s in (0, 1, 2):
         for seed, cpu in zip(cpu_seeds, folders):
             cpu0 = HERE / f"ft20_los_dev_cpu_s{seed}"
             (fa, ma), (fb, mb) = ((cpu0, "pgf_ft20_los"), (cpu0, "pgf_ft20")) if s == 0 else ((cpu, f"los_s{s}"), (cpu, f"cell_s{s}"))
             a, b = row(fa, ma, 20), row(fb, mb, 20)
             c = counts(b, a)
-            cpu_pooled[0] += c["only_reference"]
-            cpu_pooled[1] += c["only_method"]
-            cpu_diffs.setdefault(s, []).append((c["only_method"] - c["only_reference"], c["episodes"]))
+            by_seed.setdefault(s, []).append(c)
             md.append(f"| {s} | {seed} | {fmt_sr(a[4])} | {fmt_sr(b[4])} | {fmt_pair(c)} |")
-    per_seed = [100 * sum(d for d, _ in v) / sum(n for _, n in v) for v in cpu_diffs.values()]
+    per_seed = [pool(v) for v in by_seed.values()]
+    pooled = pool(per_seed)
+    gains = [100 * (c["only_method"] - c["only_reference"]) / c["episodes"] for c in per_seed]
     md += ["", f"Differences (with - without) per training seed, over its {len(folders)} starts seeds: "
-           f"{', '.join(f'{x:+.1f}' for x in per_seed)} points; pooled, without only {cpu_pooled[0]}, with only "
-           f"{cpu_pooled[1]}, McNemar p = {mcnemar_p(*cpu_pooled):.2g} (seeds fixed).", ""]
+           f"{', '.join(f'{x:+.1f}' for x in gains)} "
+           f"points; pooled, without only {pooled['only_reference']}, with only "
+           f"{pooled['only_method']}, McNemar p = {pooled['mcnemar_p']:.2g} (seeds fixed).", ""]
     t1 = HERE / "recipe_seeds_table1_20_cpu"
     md += ["### The same six policies on the Table I 20x20 maps, 2-core CPU (200 episodes each)", "",
            "Seed 2's line-of-sight policy was run first (`los_s2_table1_20_cpu/`), as the best on the GPU's dev "
@@ -159,15 +174,16 @@ def recipe_seeds(base: tuple, los0: tuple, short: list[tuple]) -> list[str]:
            f"then in `{t1.name}/` (`python -m pgf_mjx.evaluate --methods los_s1 cell_s1 cell_s2 --policy NAME=FOLDER "
            "... --sizes 20 --episodes 200`); seed 0's are section 7's.", "",
            "| training seed | with line_of_sight | without | paired (both / without only / with only) |", "|---|---|---|---|"]
-    t1_pooled = [0, 0]
+    cs = []
     for s, a, b in ((0, row(HERE / "ft20_los_table1_20_cpu", "pgf_ft20_los", 20), row(HERE / "ft20_table1_20_cpu", "pgf_ft20", 20)),
                     (1, row(t1, "los_s1", 20), row(t1, "cell_s1", 20)),
                     (2, row(HERE / "los_s2_table1_20_cpu", "los_s2", 20), row(t1, "cell_s2", 20))):
         c = counts(b, a)
-        t1_pooled[0] += c["only_reference"]
-        t1_pooled[1] += c["only_method"]
+        cs.append(c)
         md.append(f"| {s} | {fmt_sr(a[4])} | {fmt_sr(b[4])} | {fmt_pair(c)} |")
-    md += ["", f"Pooled: without only {t1_pooled[0]}, with only {t1_pooled[1]}, McNemar p = {mcnemar_p(*t1_pooled):.2g} "
+    pooled = pool(cs)
+    md += ["", f"Pooled: without only {pooled['only_reference']}, with only {pooled['only_method']}, "
+           f"McNemar p = {pooled['mcnemar_p']:.2g} "
            "(seeds fixed). The policy files of seeds 1-2 are not committed.", ""]
     ref = {m: row(GPU / "dev_recipe_los_s1", m, 20) for m in ("pgf_ft20", "los_s0")}
     if not (identical(ref["pgf_ft20"], base) and identical(ref["los_s0"], los0)):
@@ -178,8 +194,8 @@ def recipe_seeds(base: tuple, los0: tuple, short: list[tuple]) -> list[str]:
     for call in ("los_s1", "cell_s1", "los_s2", "cell_s2"):
         f = GPU / f"dev_recipe_{call}"
         rs = {m: row(f, m, 20) for m in ref}
-        dif = [sum(x != y for x, y in zip(episodes(f, m, 20), episodes(ref[m][1], m, 20))) for m in ref]
-        md.append(f"| `dev_recipe_{call}` | {fmt_sr(rs['pgf_ft20'][4])} | {fmt_sr(rs['los_s0'][4])} | {dif[0]} / {dif[1]} |")
+        md.append(f"| `dev_recipe_{call}` | {fmt_sr(rs['pgf_ft20'][4])} | {fmt_sr(rs['los_s0'][4])} | "
+                  f"{differing(rs['pgf_ft20'], ref['pgf_ft20'])} / {differing(rs['los_s0'], ref['los_s0'])} |")
     md += ["", "The third call's two committed rows differ from the other three calls' in a few dozen episodes; the "
            "other three agree exactly with each other and with section 3's H200 call. Same machine, card, wheels, "
            "code and inputs, so the variation comes from each process's compilation. XLA documents GPU autotuning "
@@ -217,17 +233,16 @@ def main() -> None:
            "Seed 1 ran in the H100 call (`gpu_los.sh`), seeds 2 and 3 in an H200 call (`gpu_los_seeds.sh`).", "",
            "| seed | dev 20x20: with | without | paired (both / with only / without only) | Table I 20x20: with | without | paired |",
            "|---|---|---|---|---|---|---|"]
-    tot = [0, 0, 0]
+    cs = []
     for s, dev, los, cell, t1 in seeds:
         a, b = row(dev, los, 20), row(dev, cell, 20)
         ta, tb = row(t1, los, 20), row(t1, cell, 20)
         c = counts(a, b)
         md.append(f"| {s} | {fmt_sr(a[4])} | {fmt_sr(b[4])} | {fmt_pair(c)} | {fmt_sr(ta[4])} ({device(t1)}) | {fmt_sr(tb[4])} | {pair(ta, tb)} |")
-        tot[0] += c["only_reference"]
-        tot[1] += c["only_method"]
-        tot[2] += c["episodes"]
-    md += ["", f"Pooled over the three seeds' dev episodes ({tot[2]} pairs): with only {tot[0]}, without only {tot[1]}, "
-           f"McNemar p = {mcnemar_p(tot[0], tot[1]):.2g} (seeds treated as fixed).", ""]
+        cs.append(c)
+    tot = pool(cs)
+    md += ["", f"Pooled over the three seeds' dev episodes ({tot['episodes']} pairs): with only {tot['only_reference']}, "
+           f"without only {tot['only_method']}, McNemar p = {tot['mcnemar_p']:.2g} (seeds treated as fixed).", ""]
 
     full = row(g("dev_full"), "los_full", 20, "ft20 recipe + line_of_sight")
     base3 = row(g("dev_full"), "pgf_ft20", 20, "ft20 PGF-MAPPO (committed)")
@@ -259,11 +274,9 @@ def main() -> None:
         b = row(ROOT / "results/eval_ft20", {"pgf_ft20": "pgf_mappo_ft20"}.get(m, m), 20)
         if a[4]["starts"] != b[4]["starts"]:
             raise ValueError(f"{m}: eval20 and results/eval_ft20 ran on different starts")
-        ea, eb = episodes(a[1], a[2], 20), episodes(b[1], b[2], 20)
-        differ = sum(x != y for x, y in zip(ea, eb))
         md.append(f"- {m}, Table I 20x20: {fmt_sr(a[4])} in `gpu/eval20` ({device(a[1])}, this session) and "
-                  f"{fmt_sr(b[4])} in `results/eval_ft20` ({device(b[1])}, an earlier machine); {differ} of "
-                  f"{len(ea)} episodes differ in outcome or steps.")
+                  f"{fmt_sr(b[4])} in `results/eval_ft20` ({device(b[1])}, an earlier machine); {differing(a, b)} of "
+                  f"{a[4]['episodes']} episodes differ in outcome or steps.")
     md += ["- The same code on the 2-core CPU (`ft20_table1_20_cpu/`, at 556e979, and again at 147f8a3, before the "
            "line-of-sight commit) gave the same 200 outcomes and steps at both commits, so the change did not move them; "
            "the dev rows of the two cards (section 3) are identical. What differs between the two H100 "
@@ -273,7 +286,6 @@ def main() -> None:
            "dynamics; seeds 11-13 are other dev starts than the GPU rows'.", "",
            "| run | ft20 PGF-MAPPO | ft20 recipe + line_of_sight | both / ft20 only / line_of_sight only, McNemar p |",
            "|---|---|---|---|"]
-    pooled = [0, 0, 0, 0]
     anat = HERE / "anatomy_cpu"
     a = [e["outcome"] == "captured" for e in json.loads((anat / "pgf_mappo_ft20_20_dev_s11_e200.json").read_text())["episodes"]]
     b = [e["outcome"] == "captured" for e in json.loads((anat / "pgf_mappo_ft20_los_20_dev_s11_e200.json").read_text())["episodes"]]
@@ -286,14 +298,16 @@ def main() -> None:
         runs.append((f"`{f.name}/` (seed {args['seed']}, {args['episodes']} episodes, "
                      f"`python -m pgf_mjx.evaluate {' '.join('--policy ' + x for x in args['policy'])} ...`)",
                      captures(f, "pgf_ft20", 20), captures(f, "pgf_ft20_los", 20)))
+    cs = []
     for name, a, b in runs:
         c = pair_counts(a, b)
-        for i, v in enumerate((sum(a), sum(b), c["only_reference"], c["only_method"])):
-            pooled[i] += v
+        cs.append(c)
         md.append(f"| {name} | {100 * sum(a) / len(a):.1f}% | {100 * sum(b) / len(b):.1f}% | {fmt_pair(c)} |")
-    n = sum(len(a) for _, a, _ in runs)
-    md += [f"| pooled dev ({n} episodes) | {100 * pooled[0] / n:.1f}% | {100 * pooled[1] / n:.1f}% | - / {pooled[2]} / {pooled[3]}, "
-           f"p = {mcnemar_p(pooled[2], pooled[3]):.2g} |"]
+    c = pool(cs)
+    n = c["episodes"]
+    md += [f"| pooled dev ({n} episodes) | {100 * (c['both'] + c['only_reference']) / n:.1f}% | "
+           f"{100 * (c['both'] + c['only_method']) / n:.1f}% | - / {c['only_reference']} / {c['only_method']}, "
+           f"p = {c['mcnemar_p']:.2g} |"]
     tf = [json.loads((HERE / "tf32_dev_cpu_s12" / m / "nudge.json").read_text())["rows"][0] for m in ("pgf_ft20", "pgf_ft20_los")]
     if tf[0]["starts"] != tf[1]["starts"]:
         raise ValueError("tf32_dev_cpu_s12: the two runs ran on different starts")
