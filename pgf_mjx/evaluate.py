@@ -160,15 +160,21 @@ def make_rule_rollout(pe, n: int, steps: int, record=None):
 # -- the evaluation -----------------------------------------------------------------------------
 
 
-def starts_digest(lay, pose, keys) -> str:
-    """A short hash of the starts an episode batch ran from (layout indices, poses, evader keys)."""
-    import jax
+def _digest(*arrays) -> str:
+    """16 hex digits of the sha256 of the arrays' bytes, in order."""
     import numpy as np
 
     h = hashlib.sha256()
-    for x in (lay, pose, jax.random.key_data(keys) if jax.dtypes.issubdtype(keys.dtype, jax.dtypes.prng_key) else keys):  # noqa: E501
+    for x in arrays:
         h.update(np.ascontiguousarray(np.asarray(x)).tobytes())
     return h.hexdigest()[:16]
+
+
+def starts_digest(lay, pose, keys) -> str:
+    """A short hash of the starts an episode batch ran from (layout indices, poses, evader keys)."""
+    import jax
+
+    return _digest(lay, pose, jax.random.key_data(keys) if jax.dtypes.issubdtype(keys.dtype, jax.dtypes.prng_key) else keys)
 
 
 def episodes_digest(captured, steps) -> str:
@@ -179,9 +185,7 @@ def episodes_digest(captured, steps) -> str:
     captured, steps = np.asarray(captured), np.asarray(steps)
     if captured.shape != steps.shape or captured.ndim != 1:
         raise ValueError(f"captured and steps must be one value per episode, got shapes {captured.shape} and {steps.shape}")
-    h = hashlib.sha256(np.ascontiguousarray(captured.astype(np.uint8)).tobytes())
-    h.update(np.ascontiguousarray(steps.astype(np.int64)).tobytes())
-    return h.hexdigest()[:16]
+    return _digest(captured.astype(np.uint8), steps.astype(np.int64))
 
 
 _COMPILED: dict = {}  # (size, layouts, episodes, steps, switches, network) -> (env, jitted rollout, compiled)
