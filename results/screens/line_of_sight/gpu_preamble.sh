@@ -13,10 +13,11 @@ ev() {  # out reference evaluate-args...
   cp /tmp/$O.log /tmp/$O/eval.log; tar czf $OUT/$O.tgz -C /tmp $O
   grep -E "^\| [a-zA-Z]" /tmp/$O.log | grep -v "^| method\|^| size"
 }
-ft() {  # name seed extra-overrides...: train/ft20.sh's command for PGF-MAPPO (from checkpoints/pgf_mappo, 12e6 steps)
-  local name=$1 seed=$2; shift 2
-  python3 train/mjx_train.py --preset table1 --method pgf_mappo train_arena=20 train_layout_seed=1000 \
-    init_policy=checkpoints/pgf_mappo seed=$seed first_stage=4 stage_steps=0,0,0,0,12e6 "$@" \
+ft() {  # name seed extra-overrides...: train/ft20.sh's command for FT_METHOD (default pgf_mappo; from
+  local name=$1 seed=$2; shift 2  # checkpoints/FT_METHOD, 12e6 steps; a later init_policy= override wins)
+  local m=${FT_METHOD:-pgf_mappo}
+  python3 train/mjx_train.py --preset table1 --method $m train_arena=20 train_layout_seed=1000 \
+    init_policy=checkpoints/$m seed=$seed first_stage=4 stage_steps=0,0,0,0,12e6 "$@" \
     --run-dir /tmp/run/$name --time-limit ${TL:-280} > /tmp/run_$name.log 2>&1
   echo "train $name rc=$? at $((SECONDS-T0)) s"; tail -2 /tmp/run_$name.log | head -1
   cp /tmp/run_$name.log /tmp/run/$name/train.log
