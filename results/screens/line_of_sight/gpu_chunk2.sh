@@ -5,18 +5,19 @@
 # checkpoints/ft20/los/pgf_mappo (+ line_of_sight=true), Euclidean from checkpoints/ft20/euclidean. Then all four
 # policies on Table I's 200 episodes of 20x20, then of 15x15 and 10x10, then on the 1000 dev 20x20 episodes, each
 # as time allows. LIMIT (default 590) is the call's limit in seconds: Euclidean's time limit is what is left of it
-# after PGF-MAPPO's training (at most 200 s), and an evaluation starts only with time left for it. The training
+# after PGF-MAPPO's training (at most 200 s; skipped under 170 s), and an evaluation starts only with time left for it. The training
 # folders come back first, so the policies can be evaluated elsewhere if the call is cut.
 set -uo pipefail
 source results/screens/line_of_sight/gpu_preamble.sh
 L=${LIMIT:-590}
 left() { echo $((L - (SECONDS - T0))); }
 TL=260 ft los_c2 1 line_of_sight=true init_policy=checkpoints/ft20/los/pgf_mappo
+P=(--policy los_s0=checkpoints/ft20/los/pgf_mappo --policy los_c2=/tmp/run/los_c2) M=(los_s0 los_c2)
 E=$(($(left) - 25)); [ $E -gt 200 ] && E=200
-TL=$E FT_METHOD=euclidean ft euclid_c2 1 init_policy=checkpoints/ft20/euclidean
-P=(--policy los_s0=checkpoints/ft20/los/pgf_mappo --policy los_c2=/tmp/run/los_c2
-   --policy euclid_ft20=checkpoints/ft20/euclidean --policy euclid_c2=/tmp/run/euclid_c2)
-M=(los_s0 los_c2 euclid_ft20 euclid_c2)
+if [ $E -ge 170 ]; then  # else too little for Euclidean's whole chunk: PGF-MAPPO's rows alone
+  TL=$E FT_METHOD=euclidean ft euclid_c2 1 init_policy=checkpoints/ft20/euclidean
+  P+=(--policy euclid_ft20=checkpoints/ft20/euclidean --policy euclid_c2=/tmp/run/euclid_c2) M+=(euclid_ft20 euclid_c2)
+else echo "Euclidean skipped: $E s left for it"; fi
 [ $(left) -gt 100 ] && ev table1_chunk2 los_c2 --methods "${M[@]}" "${P[@]}" --sizes 20 --episodes 200
 [ $(left) -gt 120 ] && ev table1_chunk2_15_10 los_c2 --methods "${M[@]}" "${P[@]}" --sizes 15 10 --episodes 200
 [ $(left) -gt 110 ] && ev dev_chunk2 los_c2 --methods "${M[@]}" "${P[@]}" --sizes 20 --layout-set dev --episodes 1000
