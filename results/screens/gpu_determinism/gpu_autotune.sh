@@ -4,21 +4,22 @@
 # next (line_of_sight/gpu/summary.md, section 8: 26 of 1000 dev episodes in one of four calls on one warm H200;
 # section 6: 4 of 200 Table I episodes on an H100)? The same 1000-episode dev evaluation of ft20 PGF-MAPPO runs in
 # separate processes: R times as shipped (each dumping its autotuning picks), R times with autotuning off
-# (--xla_gpu_autotune_level=0) and twice with --xla_gpu_deterministic_ops=true. The table gives each run's SR,
+# (--xla_gpu_autotune_level=0) and D times with --xla_gpu_deterministic_ops=true (R=2 D=0: ~200 s). The table gives each run's SR,
 # its episodes digest (outcome and steps of every episode), a hash of its autotuning picks, and its speed.
 set -uo pipefail
 source results/screens/line_of_sight/gpu_preamble.sh
-R=${R:-3}
+R=${R:-3} D=${D:-2}  # R runs as shipped and R with autotuning off; D with deterministic ops
 run() {  # name extra-xla-flags
   XLA_FLAGS="$2" python3 -m pgf_mjx.evaluate --methods pgf_ft20 --policy pgf_ft20=checkpoints/ft20/pgf_mappo \
     --sizes 20 --layout-set dev --episodes 1000 --out /tmp/det/$1 > /tmp/det/$1.log 2>&1
   echo "$1 rc=$? at $((SECONDS-T0)) s"
   cp /tmp/det/$1.log /tmp/det/$1/eval.log
+  { echo "== $1"; grep -i "digest\|starts" /tmp/det/$1.log; } >> $OUT/progress.log  # comes back if the call is cut
 }
 mkdir -p /tmp/det
 for r in $(seq $R); do run default_$r "--xla_gpu_dump_autotune_results_to=/tmp/det/autotune_$r.txt"; done
 for r in $(seq $R); do run autotune0_$r "--xla_gpu_autotune_level=0"; done
-for r in 1 2; do run deterministic_$r "--xla_gpu_deterministic_ops=true"; done
+for r in $(seq $D); do run deterministic_$r "--xla_gpu_deterministic_ops=true"; done
 tar czf $OUT/det.tgz -C /tmp det
 python3 - <<'PY'
 import hashlib, json, pathlib
