@@ -6,6 +6,7 @@
 #   train/ft20.sh RUN_ROOT [METHOD ...]     # default: pgf_mappo euclidean vanilla_mappo mappo_rnd
 #   FT_FROM=checkpoints/ft20 FT_SEED=1 train/ft20.sh RUN_ROOT [METHOD ...]   # a second chunk of 12M
 #   FT_STEPS=4e6 ...                                # a chunk of another length (the same for every method)
+#   FT_EXTRA="line_of_sight=true" ...               # more KEY=VALUE overrides, space-separated, for every run
 #
 # Starts from FT_FROM/METHOD (default checkpoints/METHOD) with seed FT_SEED (default 0, the seed of
 # the first chunk; a second chunk takes another so that it plays other episodes); each run folder
@@ -15,4 +16,4 @@
 set -euo pipefail
 exec "$(dirname "$0")/table1.sh" "${@:?usage: train/ft20.sh RUN_ROOT [METHOD ...]}" -- train_arena=20 \
   train_layout_seed=1000 "init_policy=${FT_FROM:-checkpoints}/{method}" "seed=${FT_SEED:-0}" first_stage=4 \
-  "stage_steps=0,0,0,0,${FT_STEPS:-12e6}"
+  "stage_steps=0,0,0,0,${FT_STEPS:-12e6}" ${FT_EXTRA:-}
