@@ -207,31 +207,35 @@ def recipe_seeds(base: tuple, los0: tuple, short: list[tuple]) -> list[str]:
 
 
 def chunks() -> list[str]:
-    """Section 9: a second 12M-step chunk of the 20x20 fine-tune for PGF-MAPPO with line_of_sight and for Euclidean
-    (gpu_chunk2.sh), beside their first chunks on Table I and dev."""
-    t1, dev = GPU / "table1_chunk2", GPU / "dev_chunk2"
+    """Section 9: a second 12M-step chunk of the 20x20 fine-tune for PGF-MAPPO with line_of_sight and, where the
+    call had time for it, for Euclidean (gpu_chunk2.sh), beside their first chunks on Table I and dev."""
     tr = {}
     for m in ("los_c2", "euclid_c2"):
-        tr[m] = json.loads((GPU / f"train_{m}" / "summary.json").read_text())
-        if tr[m]["config"]["seed"] != 1 or tr[m]["env_steps"] != 12582912 or not tr[m]["finished"]:
-            raise ValueError(f"train_{m} is not a finished 12,582,912-step run of seed 1")
-    md = ["## 9. A second 12M-step chunk for PGF-MAPPO with line_of_sight and for Euclidean (`gpu_chunk2.sh`)", "",
+        f = GPU / f"train_{m}" / "summary.json"
+        if f.exists():
+            tr[m] = json.loads(f.read_text())
+            if tr[m]["config"]["seed"] != 1 or tr[m]["env_steps"] != 12582912 or not tr[m]["finished"]:
+                raise ValueError(f"train_{m} is not a finished 12,582,912-step run of seed 1")
+    sets = [(name, GPU / folder, size) for name, folder, size in (
+        ("dev 20x20 (1000)", "dev_chunk2", 20), ("Table I 20x20 (200)", "table1_chunk2", 20),
+        ("Table I 15x15 (200)", "table1_chunk2_15_10", 15), ("Table I 10x10 (200)", "table1_chunk2_15_10", 10))
+        if (GPU / folder).exists()]
+    md = ["## 9. A second 12M-step chunk of the 20x20 fine-tune (`gpu_chunk2.sh`)", "",
           "train/ft20.sh's second-chunk recipe (`FT_FROM`, `FT_SEED=1`): 12,582,912 more steps on the 20x20 dev bank "
-          "1000-1063, from `checkpoints/ft20/los/pgf_mappo` (+ line_of_sight=true) and from "
+          "1000-1063, from `checkpoints/ft20/los/pgf_mappo` (+ line_of_sight=true) and, where it ran, from "
           "`checkpoints/ft20/euclidean`; chunk 1 of each is its committed policy (12,582,912 steps from its Table I "
           "policy). Training: " + "; ".join(f"{m} {t['wall_s']:.0f} s at {t['env_steps_per_s']:,.0f} env-steps/s"
-                                            for m, t in tr.items()) + f" (`gpu/train_*_c2/`), {device(t1)}.", "",
-          "| episodes | PGF-MAPPO + line_of_sight: chunk 1 | chunk 2 | paired (both / 1 only / 2 only) | "
-          "Euclidean: chunk 1 | chunk 2 | paired | chunk 2: PGF vs Euclidean (both / Euclidean only / PGF only) |",
-          "|---|---|---|---|---|---|---|---|"]
-    sets = [("Table I 20x20 (200)", t1, 20), ("Table I 15x15 (200)", t1, 15), ("Table I 10x10 (200)", t1, 10)]
-    if dev.exists():
-        sets.insert(0, ("dev 20x20 (1000)", dev, 20))
+                                            for m, t in tr.items()) + f" (`gpu/train_*_c2/`), {device(sets[0][1])}.", "",
+          "| episodes | policy | chunk 1 | chunk 2 | paired (both / chunk 1 only / chunk 2 only) |", "|---|---|---|---|---|"]
     for name, folder, size in sets:
-        r = {m: row(folder, m, size) for m in ("los_s0", "los_c2", "euclid_ft20", "euclid_c2")}
-        md.append(f"| {name} | {fmt_sr(r['los_s0'][4])} | {fmt_sr(r['los_c2'][4])} | {pair(r['los_s0'], r['los_c2'])} | "
-                  f"{fmt_sr(r['euclid_ft20'][4])} | {fmt_sr(r['euclid_c2'][4])} | {pair(r['euclid_ft20'], r['euclid_c2'])} | "
-                  f"{pair(r['euclid_c2'], r['los_c2'])} |")
+        have = {m for m, sz in rows(folder) if sz == size}
+        for label, one, two in (("PGF-MAPPO + line_of_sight", "los_s0", "los_c2"), ("Euclidean", "euclid_ft20", "euclid_c2")):
+            if {one, two} <= have:
+                a, b = row(folder, one, size), row(folder, two, size)
+                md.append(f"| {name} | {label} | {fmt_sr(a[4])} | {fmt_sr(b[4])} | {pair(a, b)} |")
+        if {"los_c2", "euclid_c2"} <= have:
+            md.append(f"| {name} | chunk 2: Euclidean vs PGF-MAPPO (both / Euclidean only / PGF only) | | | "
+                      f"{pair(row(folder, 'euclid_c2', size), row(folder, 'los_c2', size))} |")
     return md + [""]
 
 def main() -> None:
