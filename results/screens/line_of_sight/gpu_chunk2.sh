@@ -5,8 +5,9 @@
 # checkpoints/ft20/los/pgf_mappo (+ line_of_sight=true), Euclidean from checkpoints/ft20/euclidean. Then all four
 # policies on Table I's 200 episodes of 20x20, then of 15x15 and 10x10, then on the 1000 dev 20x20 episodes, each
 # as time allows. LIMIT (default 590) is the call's limit in seconds: Euclidean's time limit is what is left of it
-# after PGF-MAPPO's training (at most 200 s; skipped under 170 s), and an evaluation starts only with time left for it. The training
-# folders come back first, so the policies can be evaluated elsewhere if the call is cut.
+# after PGF-MAPPO's training (at most 200 s; under 170 s it is skipped), and an evaluation starts only with time
+# left for it. The training folders come back first, so the policies can be evaluated elsewhere if the call is cut.
+# Results: summarize_gpu.py section 9 (extract train_*.tgz into gpu/train_NAME/, each .tgz of ev into gpu/).
 set -uo pipefail
 source results/screens/line_of_sight/gpu_preamble.sh
 L=${LIMIT:-590}
