@@ -8,7 +8,8 @@
 # after PGF-MAPPO's training (at most 200 s; under 170 s it is skipped), and an evaluation starts only with time
 # left for it. The training folders come back first, so the policies can be evaluated elsewhere if the call is cut.
 # The call needs only checkpoints/ft20/{los/pgf_mappo,euclidean}: move the other policies out of the tree first,
-# or the tree and the wheels pass the 64 MiB a call carries. Results: summarize_gpu.py section 9 (extract train_*.tgz into gpu/train_NAME/, each .tgz of ev into gpu/).
+# or the tree and the wheels pass the 64 MiB a call carries. Results: summarize_gpu.py section 9 (extract each
+# train_NAME.tgz into gpu/train_NAME/, each evaluation's .tgz into gpu/).
 set -uo pipefail
 source results/screens/line_of_sight/gpu_preamble.sh
 L=${LIMIT:-590}
