@@ -315,7 +315,7 @@ def main() -> None:
            "runs was not isolated (no device time was left); compare rows of one call, or of calls shown to agree.", ""]
     md += ["## 7. Cross-check on the 2-core CPU: the committed ft20 PGF-MAPPO and its line-of-sight fine-tune", "",
            "CPU rollouts round differently from the GPU's, so their episodes are other draws of the same starts' "
-           "dynamics; seeds 11-13 are other dev starts than the GPU rows'.", "",
+           "dynamics; seeds 11-14 are other dev starts than the GPU rows'.", "",
            "| run | ft20 PGF-MAPPO | ft20 recipe + line_of_sight | both / ft20 only / line_of_sight only, McNemar p |",
            "|---|---|---|---|"]
     anat = HERE / "anatomy_cpu"
