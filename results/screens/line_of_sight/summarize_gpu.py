@@ -103,6 +103,14 @@ def identical(a: tuple, b: tuple) -> bool:
     return episodes(a[1], a[2], a[3]) == episodes(b[1], b[2], b[3])
 
 
+def training(name: str, seed: int) -> dict:
+    """summary.json of the GPU training folder `name`, which must be a finished 12,582,912-step run of `seed`."""
+    t = json.loads((GPU / name / "summary.json").read_text())
+    if t["config"]["seed"] != seed or t["env_steps"] != 12582912 or not t["finished"]:
+        raise ValueError(f"{name} is not a finished 12,582,912-step run of seed {seed}")
+    return t
+
+
 def recipe_seeds(base: tuple, los0: tuple, short: list[tuple]) -> list[str]:
     """Section 8: the full recipe with and without line_of_sight over training seeds 0-2 (gpu_los_recipe_seed.sh),
     and the seed-level tests over these and section 2's short fine-tunes."""
@@ -121,10 +129,7 @@ def recipe_seeds(base: tuple, los0: tuple, short: list[tuple]) -> list[str]:
             a, b, speed = los0, base, "`train_los_full/` / an earlier session"
         else:
             a, b = row(GPU / f"dev_recipe_los_s{s}", f"los_s{s}", 20), row(GPU / f"dev_recipe_cell_s{s}", f"cell_s{s}", 20)
-            tr = [json.loads((GPU / f"train_{m}_s{s}" / "summary.json").read_text()) for m in ("los", "cell")]
-            for t, m in zip(tr, ("los", "cell")):
-                if t["config"]["seed"] != s or t["env_steps"] != 12582912 or not t["finished"]:
-                    raise ValueError(f"train_{m}_s{s} is not a finished 12,582,912-step run of seed {s}")
+            tr = [training(f"train_{m}_s{s}", s) for m in ("los", "cell")]
             speed = " / ".join(f"{t['env_steps_per_s']:,.0f}" for t in tr)
         c = counts(b, a)
         cs.append(c)
@@ -209,13 +214,7 @@ def recipe_seeds(base: tuple, los0: tuple, short: list[tuple]) -> list[str]:
 def chunks() -> list[str]:
     """Section 9: a second 12M-step chunk of the 20x20 fine-tune for PGF-MAPPO with line_of_sight and, where the
     call had time for it, for Euclidean (gpu_chunk2.sh), beside their first chunks on Table I and dev."""
-    tr = {}
-    for m in ("los_c2", "euclid_c2"):
-        f = GPU / f"train_{m}" / "summary.json"
-        if f.exists():
-            tr[m] = json.loads(f.read_text())
-            if tr[m]["config"]["seed"] != 1 or tr[m]["env_steps"] != 12582912 or not tr[m]["finished"]:
-                raise ValueError(f"train_{m} is not a finished 12,582,912-step run of seed 1")
+    tr = {m: training(f"train_{m}", 1) for m in ("los_c2", "euclid_c2") if (GPU / f"train_{m}").exists()}
     sets = [(name, GPU / folder, size) for name, folder, size in (
         ("dev 20x20 (1000)", "dev_chunk2", 20), ("Table I 20x20 (200)", "table1_chunk2", 20),
         ("Table I 15x15 (200)", "table1_chunk2_15_10", 15), ("Table I 10x10 (200)", "table1_chunk2_15_10", 10))
