@@ -216,8 +216,8 @@ def chunks() -> list[str]:
     call had time for it, for Euclidean (gpu_chunk2.sh), beside their first chunks on Table I and dev."""
     tr = {m: training(f"train_{m}", 1) for m in ("los_c2", "euclid_c2") if (GPU / f"train_{m}").exists()}
     sets = [(name, GPU / folder, size) for name, folder, size in (
-        ("dev 20x20 (1000)", "dev_chunk2", 20), ("Table I 20x20 (200)", "table1_chunk2", 20),
-        ("Table I 15x15 (200)", "table1_chunk2_15_10", 15), ("Table I 10x10 (200)", "table1_chunk2_15_10", 10))
+        ("dev 20x20", "dev_chunk2", 20), ("Table I 20x20", "table1_chunk2", 20),
+        ("Table I 15x15", "table1_chunk2_15_10", 15), ("Table I 10x10", "table1_chunk2_15_10", 10))
         if (GPU / folder).exists()]
     md = ["## 9. A second 12M-step chunk of the 20x20 fine-tune (`gpu_chunk2.sh`)", "",
           "train/ft20.sh's second-chunk recipe (`FT_FROM`, `FT_SEED=1`): 12,582,912 more steps on the 20x20 dev bank "
@@ -231,9 +231,9 @@ def chunks() -> list[str]:
         for label, one, two in (("PGF-MAPPO + line_of_sight", "los_s0", "los_c2"), ("Euclidean", "euclid_ft20", "euclid_c2")):
             if {one, two} <= have:
                 a, b = row(folder, one, size), row(folder, two, size)
-                md.append(f"| {name} | {label} | {fmt_sr(a[4])} | {fmt_sr(b[4])} | {pair(a, b)} |")
+                md.append(f"| {name} ({a[4]['episodes']}) | {label} | {fmt_sr(a[4])} | {fmt_sr(b[4])} | {pair(a, b)} |")
         if {"los_c2", "euclid_c2"} <= have:
-            md.append(f"| {name} | chunk 2: Euclidean vs PGF-MAPPO (both / Euclidean only / PGF only) | | | "
+            md.append(f"| {name} ({rows(folder)[('los_c2', size)]['episodes']}) | chunk 2: Euclidean vs PGF-MAPPO (both / Euclidean only / PGF only) | | | "
                       f"{pair(row(folder, 'euclid_c2', size), row(folder, 'los_c2', size))} |")
     return md + [""]
 
