@@ -6,6 +6,8 @@ import dataclasses
 import math
 from typing import Any
 
+import numpy as np
+
 
 @dataclasses.dataclass(frozen=True)
 class EnvConfig:
@@ -103,10 +105,25 @@ class EnvConfig:
 
 
 def _checked(cls: type, overrides: dict[str, Any]) -> dict[str, Any]:
-    names = {f.name for f in dataclasses.fields(cls)}
-    unknown = sorted(set(overrides) - names)
+    """`overrides` of the dataclass `cls`, after checking that each key is a field and that a value
+    is of its field's kind: a flag takes a bool, a name a string, and a number is never a string
+    (so a misspelt `suppression=flase` is an error, not a truthy string)."""
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    unknown = sorted(set(overrides) - set(fields))
     if unknown:
-        raise ValueError(f"unknown {cls.__name__} keys {unknown}; valid keys: {sorted(names)}")
+        raise ValueError(f"unknown {cls.__name__} keys {unknown}; valid keys: {sorted(fields)}")
+    for key, value in overrides.items():
+        default = fields[key].default
+        if isinstance(default, (bool, np.bool_)):
+            ok, kind = isinstance(value, (bool, np.bool_)), "True or False"
+        elif isinstance(default, str):
+            ok, kind = isinstance(value, str), "a string"
+        elif isinstance(default, (int, float)):
+            ok, kind = not isinstance(value, str), "a number"
+        else:
+            continue
+        if not ok:
+            raise ValueError(f"{cls.__name__}.{key} takes {kind} (default {default!r}), got {value!r}")
     return overrides
 
 
@@ -126,7 +143,8 @@ def arena_config(arena_size: float, n_layouts: int = 64, layout_set: str = "eval
 
 def parse_overrides(items: list[str], flag: str = "--pgf") -> dict[str, Any]:
     """Command-line KEY=VALUE pairs as config overrides: values read as Python literals (numbers,
-    True/False, None, tuples), else kept as strings. Keys are checked by the config they go to."""
+    True/False, None, tuples; true/false in any case are bools too), else kept as strings. Keys
+    and the kinds of values are checked by the config they go to."""
     import ast
 
     overrides = {}
@@ -134,6 +152,9 @@ def parse_overrides(items: list[str], flag: str = "--pgf") -> dict[str, Any]:
         if "=" not in item:
             raise SystemExit(f"{flag} takes KEY=VALUE pairs, got {item!r}")
         key, value = item.split("=", 1)
+        if value.lower() in ("true", "false"):
+            overrides[key] = value.lower() == "true"
+            continue
         try:
             overrides[key] = ast.literal_eval(value)
         except (ValueError, SyntaxError):

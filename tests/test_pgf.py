@@ -207,6 +207,14 @@ def test_config_errors_name_the_fix():
         PGFConfig(gain_radius=0.1)
     with pytest.raises(ValueError, match="search_memory"):
         PGFConfig(search_memory=-1)
+    # a value of the wrong kind (a misspelt flag would be a truthy string) names the field's kind
+    with pytest.raises(ValueError, match=r"PGFConfig.suppression takes True or False \(default True\), got 'flase'"):
+        make_pgf_config(suppression="flase")
+    with pytest.raises(ValueError, match="PGFConfig.guidance takes a string"):
+        make_pgf_config(guidance=1)
+    with pytest.raises(ValueError, match="HFSMConfig.lkp_expiry takes a number"):
+        make_pgf_config(**{"hfsm.lkp_expiry": "forty"})
+    assert make_pgf_config(suppression=False, min_gain=1, search_memory=0).min_gain == 1
 
 
 def test_dotted_keys_set_one_field_of_a_nested_config():

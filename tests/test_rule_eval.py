@@ -47,6 +47,8 @@ def test_overrides_parse_as_literals_and_bench_checks_them_first(capsys, monkeyp
 
     got = parse_overrides(["a=3", "b=0.5", "c=True", "d=None", "e=(1, 2)", "f=astar", "hfsm.lkp_expiry=40"])
     assert got == {"a": 3, "b": 0.5, "c": True, "d": None, "e": (1, 2), "f": "astar", "hfsm.lkp_expiry": 40}
+    # true/false in any case are bools (the trainer's KEY=VALUE spelling), never truthy strings
+    assert parse_overrides(["a=true", "b=FALSE", "c=False"]) == {"a": True, "b": False, "c": False}
     with pytest.raises(SystemExit, match="KEY=VALUE"):
         parse_overrides(["tick_allocation"])
 
