@@ -235,6 +235,14 @@ def chunks() -> list[str]:
         if {"los_c2", "euclid_c2"} <= have:
             md.append(f"| {name} ({rows(folder)[('los_c2', size)]['episodes']}) | chunk 2: Euclidean vs PGF-MAPPO (both / Euclidean only / PGF only) | | | "
                       f"{pair(row(folder, 'euclid_c2', size), row(folder, 'los_c2', size))} |")
+    t1 = GPU / "table1_chunk2"
+    if t1.exists():  # the chunk-1 rows beside the same policies' Table I rows of earlier calls
+        same = [f"{m} vs `{ref.relative_to(ROOT)}` ({device(ref)}): "
+                f"{sum(a != b for a, b in zip(episodes(t1, m, 20), episodes(ref, rm, 20)))} of {len(episodes(t1, m, 20))} episodes differ"
+                for m, ref, rm in (("los_s0", GPU / "eval_full", "los_full"), ("euclid_ft20", POINT / "ev20_b", "euclidean_ft20"))
+                if (m, 20) in rows(t1)]
+        md += ["", "Chunk 1's Table I 20x20 rows in this call (" + device(t1) + ") against the earlier calls': "
+               + "; ".join(same) + " (outcome or steps)."]
     return md + [""]
 
 def main() -> None:
