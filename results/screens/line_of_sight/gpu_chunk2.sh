@@ -10,6 +10,8 @@
 # The call needs only checkpoints/ft20/{los/pgf_mappo,euclidean}: move the other policies out of the tree first,
 # or the tree and the wheels pass the 64 MiB a call carries. Results: summarize_gpu.py section 9 (extract each
 # train_NAME.tgz into gpu/train_NAME/, each evaluation's .tgz into gpu/).
+# Ran once (H100, LIMIT=440): both trainings done at 216 s and 368 s, so no evaluation started; Table I 20x20
+# for the four policies then took 72 s in a second call on the warm machine (its command is the first ev line).
 set -uo pipefail
 source results/screens/line_of_sight/gpu_preamble.sh
 L=${LIMIT:-590}
