@@ -243,6 +243,29 @@ def chunks() -> list[str]:
                 if (m, 20) in rows(t1)]
         md += ["", "Chunk 1's Table I 20x20 rows in this call (" + device(t1) + ") against the earlier calls': "
                + "; ".join(same) + " (outcome or steps)."]
+    cpu = [(name, HERE / pgf1, HERE / pgf2, HERE / euc) for name, pgf1, pgf2, euc in (
+        ("dev 20x20, starts seed 12", "ft20_los_dev_cpu_s12", "chunk2_dev_cpu_s12", "chunk2_euclid_dev_cpu_s12"),
+        ("Table I 20x20", "ft20_los_table1_20_cpu", "chunk2_table1_20_cpu", "chunk2_euclid_table1_20_cpu"))
+        if (HERE / pgf2).exists()]
+    if cpu:
+        md += ["", "### The same policies on the 2-core CPU", "",
+               "CPU rollouts are other draws of the same starts' dynamics (section 7). Chunk 1 of PGF-MAPPO is section 7's "
+               "CPU rows; the rest ran here with the GPU run's policies (`python -m pgf_mjx.evaluate --methods los_c2 | "
+               "euclid_ft20 euclid_c2 --policy NAME=DIR ... --sizes 20 [--layout-set dev --episodes 400 --seed 12 | "
+               "--episodes 200]`; the chunk-2 policy files are not committed, gpu_chunk2.sh retrains them).", "",
+               "| episodes | policy | chunk 1 | chunk 2 | paired (both / chunk 1 only / chunk 2 only) |", "|---|---|---|---|---|"]
+        pgf = []
+        for name, pgf1, pgf2, euc in cpu:
+            a, b = row(pgf1, "pgf_ft20_los", 20), row(pgf2, "los_c2", 20)
+            pgf.append(counts(a, b))
+            md.append(f"| {name} ({b[4]['episodes']}) | PGF-MAPPO + line_of_sight | {fmt_sr(a[4])} | {fmt_sr(b[4])} | {pair(a, b)} |")
+            if euc.exists():
+                e1, e2 = row(euc, "euclid_ft20", 20), row(euc, "euclid_c2", 20)
+                md.append(f"| {name} ({e2[4]['episodes']}) | Euclidean | {fmt_sr(e1[4])} | {fmt_sr(e2[4])} | {pair(e1, e2)} |")
+                md.append(f"| {name} ({e2[4]['episodes']}) | chunk 2: Euclidean vs PGF-MAPPO (both / Euclidean only / PGF only) "
+                          f"| | | {pair(e2, b)} |")
+        if len(pgf) > 1:
+            md.append(f"| pooled ({sum(c['episodes'] for c in pgf)}) | PGF-MAPPO + line_of_sight | | | {fmt_pair(pool(pgf))} |")
     return md + [""]
 
 def main() -> None:
