@@ -252,7 +252,7 @@ def chunks() -> list[str]:
                "CPU rollouts are other draws of the same starts' dynamics (section 7). Chunk 1 of PGF-MAPPO is section 7's "
                "CPU rows; the rest ran here with the GPU run's policies (`python -m pgf_mjx.evaluate --methods los_c2 | "
                "euclid_ft20 euclid_c2 --policy NAME=DIR ... --sizes 20 [--layout-set dev --episodes 400 --seed 12 | "
-               "--episodes 200]`; the chunk-2 policy files are not committed, gpu_chunk2.sh retrains them).", "",
+               "--episodes 200]`; the chunk-2 policy files are not committed; gpu_chunk2.sh retrains them, not shown to repeat bit for bit).", "",
                "| episodes | policy | chunk 1 | chunk 2 | paired (both / chunk 1 only / chunk 2 only) |", "|---|---|---|---|---|"]
         pgf = []
         for name, pgf1, pgf2, euc in cpu:
