@@ -252,7 +252,8 @@ def chunks() -> list[str]:
                "CPU rollouts are other draws of the same starts' dynamics (section 7). Chunk 1 of PGF-MAPPO is section 7's "
                "CPU rows; the rest ran here with the GPU run's policies (`python -m pgf_mjx.evaluate --methods los_c2 | "
                "euclid_ft20 euclid_c2 --policy NAME=DIR ... --sizes 20 [--layout-set dev --episodes 400 --seed 12 | "
-               "--episodes 200]`; the chunk-2 policy files are not committed; gpu_chunk2.sh retrains them, not shown to repeat bit for bit).", "",
+               "--episodes 200]`; Table I 15x15: the four policies in one run, `--sizes 15 --episodes 200`, chunk 1 included; "
+               "the chunk-2 policy files are not committed; gpu_chunk2.sh retrains them, not shown to repeat bit for bit).", "",
                "| episodes | policy | chunk 1 | chunk 2 | paired (both / chunk 1 only / chunk 2 only) |", "|---|---|---|---|---|"]
         pgf = []
         for name, pgf1, pgf2, euc in cpu:
@@ -266,6 +267,13 @@ def chunks() -> list[str]:
                           f"| | | {pair(e2, b)} |")
         if len(pgf) > 1:
             md.append(f"| pooled ({sum(c['episodes'] for c in pgf)}) | PGF-MAPPO + line_of_sight | | | {fmt_pair(pool(pgf))} |")
+        t15 = HERE / "chunk2_table1_15_cpu"  # all four policies in one run
+        if t15.exists():
+            for label, one, two in (("PGF-MAPPO + line_of_sight", "los_s0", "los_c2"), ("Euclidean", "euclid_ft20", "euclid_c2")):
+                a, b = row(t15, one, 15), row(t15, two, 15)
+                md.append(f"| Table I 15x15 ({b[4]['episodes']}) | {label} | {fmt_sr(a[4])} | {fmt_sr(b[4])} | {pair(a, b)} |")
+            md.append(f"| Table I 15x15 ({b[4]['episodes']}) | chunk 2: Euclidean vs PGF-MAPPO (both / Euclidean only / PGF only) "
+                      f"| | | {pair(row(t15, 'euclid_c2', 15), row(t15, 'los_c2', 15))} |")
     return md + [""]
 
 def main() -> None:
