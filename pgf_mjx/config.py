@@ -114,7 +114,7 @@ def _checked(cls: type, overrides: dict[str, Any]) -> dict[str, Any]:
         raise ValueError(f"unknown {cls.__name__} keys {unknown}; valid keys: {sorted(fields)}")
     for key, value in overrides.items():
         default = fields[key].default
-        if isinstance(default, (bool, np.bool_)):
+        if isinstance(default, bool):
             ok, kind = isinstance(value, (bool, np.bool_)), "True or False"
         elif isinstance(default, str):
             ok, kind = isinstance(value, str), "a string"

@@ -211,6 +211,23 @@ def recipe_seeds(base: tuple, los0: tuple, short: list[tuple]) -> list[str]:
     return md
 
 
+def chunk_lines(name: str, pgf: tuple[tuple, tuple], euc: tuple[tuple, tuple] | None) -> list[str]:
+    """Section 9's rows of one episode set: PGF-MAPPO's chunk 1 and 2 rows `pgf`, Euclidean's `euc` where they ran,
+    and chunk 2 of the two paired."""
+    n = f"{name} ({pgf[1][4]['episodes']})"
+    out = [f"| {n} | PGF-MAPPO + line_of_sight | {fmt_sr(pgf[0][4])} | {fmt_sr(pgf[1][4])} | {pair(*pgf)} |"]
+    if euc:
+        out += [f"| {n} | Euclidean | {fmt_sr(euc[0][4])} | {fmt_sr(euc[1][4])} | {pair(*euc)} |",
+                f"| {n} | chunk 2: Euclidean vs PGF-MAPPO (both / Euclidean only / PGF only) | | | {pair(euc[1], pgf[1])} |"]
+    return out
+
+
+def run_lines(name: str, folder: Path, size: int) -> list[str]:
+    """`chunk_lines` of one run of los_s0 los_c2 [euclid_ft20 euclid_c2] (gpu_chunk2.sh's method names)."""
+    euc = (row(folder, "euclid_ft20", size), row(folder, "euclid_c2", size)) if ("euclid_c2", size) in rows(folder) else None
+    return chunk_lines(name, (row(folder, "los_s0", size), row(folder, "los_c2", size)), euc)
+
+
 def chunks() -> list[str]:
     """Section 9: a second 12M-step chunk of the 20x20 fine-tune for PGF-MAPPO with line_of_sight and, where the
     call had time for it, for Euclidean (gpu_chunk2.sh), beside their first chunks on Table I and dev."""
@@ -227,18 +244,11 @@ def chunks() -> list[str]:
                                             for m, t in tr.items()) + f" (`gpu/train_*_c2/`), {device(sets[0][1])}.", "",
           "| episodes | policy | chunk 1 | chunk 2 | paired (both / chunk 1 only / chunk 2 only) |", "|---|---|---|---|---|"]
     for name, folder, size in sets:
-        have = {m for m, sz in rows(folder) if sz == size}
-        for label, one, two in (("PGF-MAPPO + line_of_sight", "los_s0", "los_c2"), ("Euclidean", "euclid_ft20", "euclid_c2")):
-            if {one, two} <= have:
-                a, b = row(folder, one, size), row(folder, two, size)
-                md.append(f"| {name} ({a[4]['episodes']}) | {label} | {fmt_sr(a[4])} | {fmt_sr(b[4])} | {pair(a, b)} |")
-        if {"los_c2", "euclid_c2"} <= have:
-            md.append(f"| {name} ({rows(folder)[('los_c2', size)]['episodes']}) | chunk 2: Euclidean vs PGF-MAPPO (both / Euclidean only / PGF only) | | | "
-                      f"{pair(row(folder, 'euclid_c2', size), row(folder, 'los_c2', size))} |")
+        md += run_lines(name, folder, size)
     t1 = GPU / "table1_chunk2"
     if t1.exists():  # the chunk-1 rows beside the same policies' Table I rows of earlier calls
-        same = [f"{m} vs `{ref.relative_to(ROOT)}` ({device(ref)}): "
-                f"{sum(a != b for a, b in zip(episodes(t1, m, 20), episodes(ref, rm, 20)))} of {len(episodes(t1, m, 20))} episodes differ"
+        same = [f"{m} vs `{ref.relative_to(ROOT)}` ({device(ref)}): {differing(row(t1, m, 20), row(ref, rm, 20))} of "
+                f"{rows(t1)[(m, 20)]['episodes']} episodes differ"
                 for m, ref, rm in (("los_s0", GPU / "eval_full", "los_full"), ("euclid_ft20", POINT / "ev20_b", "euclidean_ft20"))
                 if (m, 20) in rows(t1)]
         md += ["", "Chunk 1's Table I 20x20 rows in this call (" + device(t1) + ") against the earlier calls': "
@@ -259,21 +269,12 @@ def chunks() -> list[str]:
         for name, pgf1, pgf2, euc in cpu:
             a, b = row(pgf1, "pgf_ft20_los", 20), row(pgf2, "los_c2", 20)
             pgf.append(counts(a, b))
-            md.append(f"| {name} ({b[4]['episodes']}) | PGF-MAPPO + line_of_sight | {fmt_sr(a[4])} | {fmt_sr(b[4])} | {pair(a, b)} |")
-            if euc.exists():
-                e1, e2 = row(euc, "euclid_ft20", 20), row(euc, "euclid_c2", 20)
-                md.append(f"| {name} ({e2[4]['episodes']}) | Euclidean | {fmt_sr(e1[4])} | {fmt_sr(e2[4])} | {pair(e1, e2)} |")
-                md.append(f"| {name} ({e2[4]['episodes']}) | chunk 2: Euclidean vs PGF-MAPPO (both / Euclidean only / PGF only) "
-                          f"| | | {pair(e2, b)} |")
+            md += chunk_lines(name, (a, b), (row(euc, "euclid_ft20", 20), row(euc, "euclid_c2", 20)) if euc.exists() else None)
         if len(pgf) > 1:
             md.append(f"| pooled ({sum(c['episodes'] for c in pgf)}) | PGF-MAPPO + line_of_sight | | | {fmt_pair(pool(pgf))} |")
         t15 = HERE / "chunk2_table1_15_cpu"  # all four policies in one run
         if t15.exists():
-            for label, one, two in (("PGF-MAPPO + line_of_sight", "los_s0", "los_c2"), ("Euclidean", "euclid_ft20", "euclid_c2")):
-                a, b = row(t15, one, 15), row(t15, two, 15)
-                md.append(f"| Table I 15x15 ({b[4]['episodes']}) | {label} | {fmt_sr(a[4])} | {fmt_sr(b[4])} | {pair(a, b)} |")
-            md.append(f"| Table I 15x15 ({b[4]['episodes']}) | chunk 2: Euclidean vs PGF-MAPPO (both / Euclidean only / PGF only) "
-                      f"| | | {pair(row(t15, 'euclid_c2', 15), row(t15, 'los_c2', 15))} |")
+            md += run_lines("Table I 15x15", t15, 15)
     return md + [""]
 
 def main() -> None:
