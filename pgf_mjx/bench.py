@@ -18,12 +18,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import platform
 import time
 from pathlib import Path
 
-from pgf_mjx import rule_eval
+from pgf_mjx import rule_eval, xla_flags
 from pgf_mjx.config import pgf_overrides
 
 
@@ -171,7 +170,7 @@ def main(argv=None) -> None:
                    help="PGFConfig overrides for the batched PGF row, e.g. tick_allocation=True")
     p.add_argument("--out", type=Path, default=None, help="write the results as JSON here")
     args = p.parse_args(argv)
-    os.environ.setdefault("XLA_FLAGS", "--xla_cpu_enable_concurrency_optimized_scheduler=false")
+    xla_flags.set_defaults()  # before JAX starts
     import jax
 
     overrides = pgf_overrides(p, args.pgf, {"auto_reset": True})  # as pgf_fns builds it

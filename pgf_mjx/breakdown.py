@@ -18,8 +18,9 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 from pathlib import Path
+
+from pgf_mjx import xla_flags
 
 
 def stages(pe) -> dict:
@@ -149,7 +150,7 @@ def main(argv=None) -> None:
                    help="time only the distance-field kernels on this many grids")
     p.add_argument("--out", type=Path, default=None)
     args = p.parse_args(argv)
-    os.environ.setdefault("XLA_FLAGS", "--xla_cpu_enable_concurrency_optimized_scheduler=false")
+    xla_flags.set_defaults()  # before JAX starts
     from pgf_mjx.config import pgf_overrides
 
     overrides = pgf_overrides(p, args.pgf, {"auto_reset": True})  # as `run` builds it

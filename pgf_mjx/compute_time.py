@@ -17,9 +17,10 @@ from __future__ import annotations
 
 import argparse
 import csv
-import os
 import time
 from pathlib import Path
+
+from pgf_mjx import xla_flags
 
 
 def latency(size: int, method: str, steps: int, checkpoints: str = "checkpoints", seed: int = 0) -> dict:
@@ -106,7 +107,7 @@ def main(argv=None) -> None:
     if args.plot:
         print(plot(Path(args.plot)))
         return
-    os.environ["XLA_FLAGS"] = (os.environ.get("XLA_FLAGS", "") + " --xla_cpu_enable_concurrency_optimized_scheduler=false").strip()
+    xla_flags.set_defaults()  # before JAX starts
     import jax
 
     from pgf_mjx import evaluate

@@ -11,9 +11,9 @@ some step (occlusion ignored); the belief-map coverage of the guidance layer is 
 from __future__ import annotations
 
 import argparse
-import os
 import time
 
+from pgf_mjx import xla_flags
 from pgf_mjx.layout import FAMILIES
 
 
@@ -28,7 +28,7 @@ def main(argv=None) -> None:
     p.add_argument("--evader-speed", type=float, default=1.3)
     p.add_argument("--write-xml", default=None, help="also write the first layout as a standalone MJCF")
     args = p.parse_args(argv)
-    os.environ.setdefault("XLA_FLAGS", "--xla_cpu_enable_concurrency_optimized_scheduler=false")
+    xla_flags.set_defaults()  # before JAX starts
 
     import jax
     import jax.numpy as jp

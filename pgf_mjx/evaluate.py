@@ -39,6 +39,8 @@ import time
 from pathlib import Path
 from typing import Any
 
+from pgf_mjx import xla_flags
+
 PAPER = {  # Table I of the paper: (SR, mean capture steps) per size
     "pid": {10: (1.00, 55), 15: (0.96, 164), 20: (0.42, 186)},
     "vanilla_mappo": {10: (1.00, 62), 15: (0.60, 134), 20: (0.42, 144)},
@@ -634,7 +636,7 @@ def main(argv=None) -> None:
         check_family(args.family, args.sizes)
     except ValueError as e:
         p.error(str(e))
-    os.environ["XLA_FLAGS"] = (os.environ.get("XLA_FLAGS", "") + " --xla_cpu_enable_concurrency_optimized_scheduler=false").strip()
+    xla_flags.set_defaults()  # before JAX starts
     from pgf_mjx.rule_eval import device_meta
 
     meta = {**device_meta(), "args": vars(args)}

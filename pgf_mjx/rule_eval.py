@@ -22,10 +22,11 @@ import argparse
 import csv
 import json
 import math
-import os
 import platform
 import time
 from pathlib import Path
+
+from pgf_mjx import xla_flags
 
 PAPER_PID = {10: (1.00, 55), 15: (0.96, 164), 20: (0.42, 186)}
 COVERAGE_METHODS = ("pgf", "no_suppression", "greedy", "random")
@@ -188,7 +189,7 @@ def main(argv=None) -> None:
     from pgf_mjx.config import pgf_overrides
 
     args.pgf = pgf_overrides(p, args.pgf)
-    os.environ.setdefault("XLA_FLAGS", "--xla_cpu_enable_concurrency_optimized_scheduler=false")
+    xla_flags.set_defaults()  # before JAX starts
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     meta = {**device_meta(), "host": platform.node(), "args": vars(args)}

@@ -25,11 +25,12 @@ import argparse
 import contextlib
 import dataclasses
 import json
-import os
 import time
 from pathlib import Path
 
 from jaxtyping import Array, Float
+
+from pgf_mjx import xla_flags
 
 
 def nudge_headings(pose: Float[Array, "e r 3"], radians: float) -> Float[Array, "e r 3"]:
@@ -269,7 +270,7 @@ def main(argv=None) -> None:
         setup = evaluate.method_setup(method, args.checkpoints, policies)
     except (ValueError, FileNotFoundError) as e:
         p.error(str(e))
-    os.environ["XLA_FLAGS"] = (os.environ.get("XLA_FLAGS", "") + " --xla_cpu_enable_concurrency_optimized_scheduler=false").strip()
+    xla_flags.set_defaults()  # before JAX starts
     meta = rule_eval.device_meta()
     device = meta["device"]
     t0 = time.perf_counter()

@@ -17,11 +17,11 @@ headings and the evader's noise.
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 import time
 from pathlib import Path
 
+from pgf_mjx import xla_flags
 from pgf_mjx.layout import FAMILIES  # numpy and scipy only: safe before the GL backend is chosen
 
 
@@ -82,7 +82,7 @@ def main(argv: list[str] | None = None) -> None:
         check_args(args)
     except ValueError as err:
         raise SystemExit(f"export_video: {err}")
-    os.environ.setdefault("XLA_FLAGS", "--xla_cpu_enable_concurrency_optimized_scheduler=false")
+    xla_flags.set_defaults()  # before JAX starts
 
     from pgf_mjx import render
 

@@ -14,10 +14,10 @@ The episode is the one `render/export_video.py` renders for the same arguments.
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 from pathlib import Path
 
+from pgf_mjx import xla_flags
 from pgf_mjx.layout import FAMILIES  # numpy and scipy only: safe before the GL backend is chosen
 
 
@@ -39,7 +39,7 @@ def main(argv: list[str] | None = None) -> None:
         raise SystemExit(f"figures: --size 10 is the fixed training map: --family {args.family} needs --size 15 or 20")
     if args.layout < 0:
         raise SystemExit(f"figures: --layout must be >= 0, got {args.layout}")
-    os.environ.setdefault("XLA_FLAGS", "--xla_cpu_enable_concurrency_optimized_scheduler=false")
+    xla_flags.set_defaults()  # before JAX starts
 
     import jax
 

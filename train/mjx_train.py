@@ -33,9 +33,11 @@ def main(argv=None) -> dict:
     p.add_argument("--max-updates", type=int, default=None, help="stop at the first checkpoint at or after this many updates")
     args = p.parse_args(argv)
 
-    # before JAX is imported: without it jit(vmap(mjx.step)) can hang on a 2-core CPU (MJX_NOTES.md)
-    os.environ["XLA_FLAGS"] = (os.environ.get("XLA_FLAGS", "") + " --xla_cpu_enable_concurrency_optimized_scheduler=false").strip()
     sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    from pgf_mjx import xla_flags
+
+    xla_flags.set_defaults(autotune=True)  # before JAX starts: the CPU scheduler flag (MJX_NOTES.md); training keeps
+    # XLA's GPU autotuning, faster here than the evaluation's fixed kernels (pgf_mjx/xla_flags.py)
     from pgf_mjx import mappo
 
     overrides = {}
