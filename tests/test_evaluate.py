@@ -11,7 +11,7 @@ from pgf_mjx import checkpoint, evaluate
 
 ROOT = Path(__file__).resolve().parents[1]
 # Table I's policies (checkpoints/METHOD), the 20x20 fine-tunes (checkpoints/ft20/METHOD) and the 20x20
-# fine-tune with the line-of-sight shortcut (checkpoints/ft20/los/METHOD)
+# fine-tune with the line-of-sight shortcut (checkpoints/ft20/los/METHOD), and second 20x20 chunks (checkpoints/chunk2)
 COMMITTED = sorted(p.parent.relative_to(ROOT / "checkpoints").as_posix() for p in (ROOT / "checkpoints").rglob("policy.json"))
 
 
@@ -36,7 +36,7 @@ def test_committed_checkpoint_loads_and_its_runtime_step_equals_policy_step(name
         # the map switches a fine-tune may set (ft20/los: line_of_sight), which the policy file then records
         want = mappo.make_train_config("table1", method=m).pgf_switches if m in mappo.METHODS else None
         if want is not None:
-            if name.startswith("ft20/los/"):
+            if "los" in name.split("/")[:-1]:  # ft20/los/, chunk2/los/
                 want = {**want, "line_of_sight": True}
             assert policy.pgf_switches == want, (m, policy.pgf_switches)
     obs = 3.0 * jax.random.normal(jax.random.PRNGKey(1), (6, 53))
@@ -63,7 +63,7 @@ def test_dense_fine_tunes_trained_away_from_the_dev_and_evaluation_layouts():
         dense += 1
         first, n = cfg["train_layout_seed"], cfg["train_layouts"]
         assert 50 <= first and first + n <= layout.EVAL_SEED_OFFSET, (name, first, n)
-    assert dense == sum(name.startswith("ft20/") for name in COMMITTED)
+    assert dense == sum(name.startswith(("ft20/", "chunk2/")) for name in COMMITTED)
 
 
 def test_unknown_method_is_an_error_listing_the_methods():
