@@ -1,4 +1,5 @@
-"""Tables of the line-of-sight GPU calls (gpu_los.sh, gpu_los_seeds.sh, gpu_los_full.sh, gpu_los_recipe_seed.sh),
+"""Tables of the line-of-sight GPU calls (gpu_los.sh, gpu_los_seeds.sh, gpu_los_full.sh, gpu_los_recipe_seed.sh,
+gpu_chunk2.sh, gpu_chunk3.sh),
 paired episode for episode across their result folders with an exact McNemar test; writes gpu/summary.md.
 
     python results/screens/line_of_sight/summarize_gpu.py
@@ -263,7 +264,7 @@ def chunks() -> list[str]:
                "CPU rows; the rest ran here with the GPU run's policies (`python -m pgf_mjx.evaluate --methods los_c2 | "
                "euclid_ft20 euclid_c2 --policy NAME=DIR ... --sizes 20 [--layout-set dev --episodes 400 --seed 12 | "
                "--episodes 200]`; Table I 15x15: the four policies in one run, `--sizes 15 --episodes 200`, chunk 1 included; "
-               "the chunk-2 policy files are not committed; gpu_chunk2.sh retrains them, not shown to repeat bit for bit).", "",
+               "the chunk-2 policies are checkpoints/chunk2/{los/pgf_mappo,euclidean}).", "",
                "| episodes | policy | chunk 1 | chunk 2 | paired (both / chunk 1 only / chunk 2 only) |", "|---|---|---|---|---|"]
         pgf = []
         for name, pgf1, pgf2, euc in cpu:
@@ -276,6 +277,50 @@ def chunks() -> list[str]:
         if t15.exists():
             md += run_lines("Table I 15x15", t15, 15)
     return md + [""]
+
+def third_chunk() -> list[str]:
+    """Section 10: a third 12M-step chunk of PGF-MAPPO + line_of_sight (gpu_chunk3.sh), and the same Table I 20x20
+    evaluation in other processes (../gpu_determinism/: with XLA's GPU autotuning as shipped and without it)."""
+    t = training("train_los_c3", 2)
+    dev2, dev3, t3, t15 = (GPU / f for f in ("dev_chunk2", "dev_chunk3", "table1_chunk3", "table1_chunk2_15_10"))
+    c2, c3 = row(dev2, "los_c2", 20, "chunk 2"), row(dev3, "los_c3", 20, "chunk 3")
+    if not identical(c2, row(dev3, "los_c2", 20)):
+        raise ValueError("dev_chunk2 and dev_chunk3 (one call) differ on chunk 2's dev episodes")
+    md = ["## 10. A third 12M-step chunk of PGF-MAPPO + line_of_sight (`gpu_chunk3.sh`)", "",
+          f"train/ft20.sh's recipe with `FT_SEED=2` from chunk 2's policy (`checkpoints/chunk2/los/pgf_mappo`): "
+          f"{t['env_steps']:,} steps, {t['wall_s']:.0f} s at {t['env_steps_per_s']:,.0f} env-steps/s, {t['device_kind']} "
+          f"(`gpu/train_los_c3/`; its policy file did not come back to the repository). All rows of this section "
+          f"ran in that one call ({device(dev3)}).", "",
+          "| episodes | policy | SR (95% CI) | paired vs chunk 3 (both / that only / chunk 3 only) |", "|---|---|---|---|"]
+    lines = [("dev 20x20", r) for r in (row(dev2, "los_s0", 20, "chunk 1"), c2, c3,
+                                         row(dev2, "euclid_ft20", 20, "Euclidean chunk 1"),
+                                         row(dev2, "euclid_c2", 20, "Euclidean chunk 2"))]
+    lines += [("Table I 20x20", row(t3, m, 20, n)) for m, n in (("los_c2", "chunk 2"), ("los_c3", "chunk 3"),
+                                                                 ("euclid_c2", "Euclidean chunk 2"))]
+    for size in (15, 10):
+        lines += [(f"Table I {size}x{size}", row(t15, m, size, n)) for m, n in (
+            ("los_s0", "chunk 1"), ("los_c2", "chunk 2"), ("los_c3", "chunk 3"),
+            ("euclid_ft20", "Euclidean chunk 1"), ("euclid_c2", "Euclidean chunk 2"))]
+    ref = {eps: r for eps, r in lines if r[0] == "chunk 3"}
+    for eps, r in lines:
+        p = "-" if r[0] == "chunk 3" else pair(r, ref[eps])
+        md.append(f"| {eps} ({r[4]['episodes']}) | {r[0]} | {fmt_sr(r[4])} | {p} |")
+    det = ROOT / "results/screens/gpu_determinism/gpu/table1_level0"
+    if det.exists():
+        md += ["", "### Table I 20x20 in other processes", "",
+               f"The same three policies and starts in this call (`table1_chunk3`, autotuning as shipped), in section 9's "
+               f"call (`table1_chunk2`, the same) and without autotuning on another machine (`../gpu_determinism/gpu/"
+               f"table1_level0`, {device(det)}, `--xla_gpu_autotune_level=0`, the evaluation's default since):", "",
+               "| policy | `table1_chunk2` | `table1_chunk3` | `table1_level0` | episodes differing (outcome or steps), chunk2 / chunk3 vs level0 |",
+               "|---|---|---|---|---|"]
+        for m, m2 in (("los_c2", "los_c2"), ("euclid_c2", "euclid_c2"), ("los_s0", "los_s0")):
+            a, b, c = row(GPU / "table1_chunk2", m2, 20), rows(t3).get((m, 20)), row(det, m, 20)
+            b = row(t3, m, 20) if b else None
+            md.append(f"| {m} | {fmt_sr(a[4])} | {fmt_sr(b[4]) if b else '-'} | {fmt_sr(c[4])} | "
+                      f"{differing(a, c)} / {differing(b, c) if b else '-'} |")
+        md += ["", "../gpu_determinism/README.md has the six processes of that study (two machines)."]
+    return md + [""]
+
 
 def main() -> None:
     g = lambda name: GPU / name  # noqa: E731
@@ -392,6 +437,8 @@ def main() -> None:
     md += recipe_seeds(base3, full, seeds)
     if (GPU / "table1_chunk2").exists():
         md += chunks()
+    if (GPU / "train_los_c3").exists():
+        md += third_chunk()
     (GPU / "summary.md").write_text("\n".join(md))
     print("\n".join(md))
 
