@@ -170,7 +170,7 @@ def main(argv=None) -> None:
                    help="PGFConfig overrides for the batched PGF row, e.g. tick_allocation=True")
     p.add_argument("--out", type=Path, default=None, help="write the results as JSON here")
     args = p.parse_args(argv)
-    xla_flags.set_defaults()  # before JAX starts
+    xla_flags.set_defaults(autotune=True)  # before JAX starts; timings keep XLA's GPU autotuning (pgf_mjx/xla_flags.py)
     import jax
 
     overrides = pgf_overrides(p, args.pgf, {"auto_reset": True})  # as pgf_fns builds it

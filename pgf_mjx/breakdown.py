@@ -150,7 +150,7 @@ def main(argv=None) -> None:
                    help="time only the distance-field kernels on this many grids")
     p.add_argument("--out", type=Path, default=None)
     args = p.parse_args(argv)
-    xla_flags.set_defaults()  # before JAX starts
+    xla_flags.set_defaults(autotune=True)  # before JAX starts; timings keep XLA's GPU autotuning (pgf_mjx/xla_flags.py)
     from pgf_mjx.config import pgf_overrides
 
     overrides = pgf_overrides(p, args.pgf, {"auto_reset": True})  # as `run` builds it

@@ -107,7 +107,7 @@ def main(argv=None) -> None:
     if args.plot:
         print(plot(Path(args.plot)))
         return
-    xla_flags.set_defaults()  # before JAX starts
+    xla_flags.set_defaults(autotune=True)  # before JAX starts; timings keep XLA's GPU autotuning (pgf_mjx/xla_flags.py)
     import jax
 
     from pgf_mjx import evaluate

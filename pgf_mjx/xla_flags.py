@@ -10,10 +10,11 @@
   machines), and the rollouts run about 10% slower.
 
 A flag that `XLA_FLAGS` already names keeps the caller's value, e.g. `XLA_FLAGS=--xla_gpu_autotune_level=4`
-(XLA's own default) for autotuned kernels. The trainer (`train/mjx_train.py`) keeps XLA's autotuning unless told
-otherwise (`autotune=True` below): one 16-update training from the same policy took 116 s without it against 98 s
-with it (H100, compilation included; results/screens/gpu_determinism/README.md), and training runs are compared
-by their curves, not episode for episode. `XLA_FLAGS=--xla_gpu_autotune_level=0` gives it the evaluation's kernels.
+(XLA's own default) for autotuned kernels. The trainer (`train/mjx_train.py`) and the timing CLIs (`bench`,
+`breakdown`, `compute_time`) keep XLA's autotuning unless told otherwise (`autotune=True` below): they measure or
+need speed, their recorded figures were measured with it, and one 16-update training from the same policy took
+116 s without it against 98 s with it (H100, compilation included; results/screens/gpu_determinism/README.md).
+`XLA_FLAGS=--xla_gpu_autotune_level=0` gives them the evaluation's kernels.
 """
 
 from __future__ import annotations
