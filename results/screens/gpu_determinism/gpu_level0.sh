@@ -9,7 +9,8 @@
 #      and its speed (each training's summary line goes to $OUT/progress.log as it ends). DEV=1 adds the four policies on the 1000 dev 20x20 episodes (dev_level0, ~150 s more).
 # Ran once, on a fresh H100, cut at 372 s by the session's device time: table1_level0 (README.md here), and
 # level0_1 / level4 ended (116 s / 98 s per process); the hash table was never printed and level0_2 did not end.
-# Needs checkpoints/ft20/{los/pgf_mappo,euclidean} and checkpoints/chunk2/{los/pgf_mappo,euclidean}.
+# Needs checkpoints/ft20/{los/pgf_mappo,euclidean} and checkpoints/chunk2/{los/pgf_mappo,euclidean}, and no other
+# checkpoint in the tree: bash results/screens/gpu_carry.sh out checkpoints/ft20/los checkpoints/ft20/euclidean checkpoints/chunk2
 set -uo pipefail
 source results/screens/line_of_sight/gpu_preamble.sh
 C2=checkpoints/chunk2
