@@ -319,7 +319,40 @@ def third_chunk() -> list[str]:
             md.append(f"| {m} | {fmt_sr(a[4])} | {fmt_sr(b[4]) if b else '-'} | {fmt_sr(c[4])} | "
                       f"{differing(a, c)} / {differing(b, c) if b else '-'} |")
         md += ["", "../gpu_determinism/README.md has the six processes of that study (two machines)."]
+    md += equal_budget(det)
     return md + [""]
+
+
+def equal_budget(level0: Path) -> list[str]:
+    """Chunk 2 of PGF-MAPPO + line_of_sight against chunk 2 of Euclidean (two 12M-step chunks each), paired on
+    every set of starts where both ran, and pooled over the sets whose starts are disjoint: the GPU's dev
+    episodes, each CPU dev starts seed, and the Table I 20x20 maps once (the GPU row without autotuning, the
+    evaluation's default; the CPU's Table I row, other draws of the same maps, is shown beside it, not pooled)."""
+    sets = [("dev 20x20, GPU (1000)", row(GPU / "dev_chunk2", "euclid_c2", 20), row(GPU / "dev_chunk2", "los_c2", 20), True)]
+    for f in sorted(HERE.glob("chunk2_euclid_dev_cpu_s*")):  # los_c2 in the same run, or in chunk2_dev_cpu_sN/
+        pgf = f if ("los_c2", 20) in rows(f) else HERE / f.name.replace("chunk2_euclid_", "chunk2_")
+        seed = json.loads((f / "table1.json").read_text())["args"]["seed"]
+        sets.append((f"dev 20x20, CPU, starts seed {seed} ({rows(f)[('euclid_c2', 20)]['episodes']})",
+                     row(f, "euclid_c2", 20), row(pgf, "los_c2", 20), True))
+    if level0.exists():
+        sets.append(("Table I 20x20, GPU without autotuning (200)", row(level0, "euclid_c2", 20), row(level0, "los_c2", 20), True))
+    sets.append(("Table I 20x20, CPU (200)", row(HERE / "chunk2_euclid_table1_20_cpu", "euclid_c2", 20),
+                 row(HERE / "chunk2_table1_20_cpu", "los_c2", 20), False))
+    md = ["", "### Two chunks each: PGF-MAPPO + line_of_sight against Euclidean", "",
+          "| episodes | Euclidean chunk 2 | PGF-MAPPO chunk 2 | both / Euclidean only / PGF only, McNemar p | pooled |",
+          "|---|---|---|---|---|"]
+    cs = []
+    for name, euc, pgf, pooled in sets:
+        c = counts(euc, pgf)
+        if pooled:
+            cs.append(c)
+        md.append(f"| {name} | {fmt_sr(euc[4])} | {fmt_sr(pgf[4])} | {fmt_pair(c)} | {'yes' if pooled else 'no'} |")
+    t = pool(cs)
+    md += ["", f"Pooled over the {len(cs)} disjoint sets ({t['episodes']} pairs): Euclidean only {t['only_reference']}, "
+           f"PGF-MAPPO only {t['only_method']}, McNemar p = {t['mcnemar_p']:.2g} (sets taken as fixed; one training "
+           "seed per method, so this is about these two policies, not the recipes; the pooling was chosen after "
+           "the rows were seen)."]
+    return md
 
 
 def main() -> None:
