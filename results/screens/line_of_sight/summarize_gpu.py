@@ -313,9 +313,9 @@ def third_chunk() -> list[str]:
                f"table1_level0`, {device(det)}, `--xla_gpu_autotune_level=0`, the evaluation's default since):", "",
                "| policy | `table1_chunk2` | `table1_chunk3` | `table1_level0` | episodes differing (outcome or steps), chunk2 / chunk3 vs level0 |",
                "|---|---|---|---|---|"]
-        for m, m2 in (("los_c2", "los_c2"), ("euclid_c2", "euclid_c2"), ("los_s0", "los_s0")):
-            a, b, c = row(GPU / "table1_chunk2", m2, 20), rows(t3).get((m, 20)), row(det, m, 20)
-            b = row(t3, m, 20) if b else None
+        for m in ("los_c2", "euclid_c2", "los_s0"):
+            a, c = row(GPU / "table1_chunk2", m, 20), row(det, m, 20)
+            b = row(t3, m, 20) if (m, 20) in rows(t3) else None
             md.append(f"| {m} | {fmt_sr(a[4])} | {fmt_sr(b[4]) if b else '-'} | {fmt_sr(c[4])} | "
                       f"{differing(a, c)} / {differing(b, c) if b else '-'} |")
         md += ["", "../gpu_determinism/README.md has the six processes of that study (two machines)."]
@@ -332,8 +332,8 @@ def equal_budget(level0: Path) -> list[str]:
     for f in sorted(HERE.glob("chunk2_euclid_dev_cpu_s*")):  # los_c2 in the same run, or in chunk2_dev_cpu_sN/
         pgf = f if ("los_c2", 20) in rows(f) else HERE / f.name.replace("chunk2_euclid_", "chunk2_")
         seed = json.loads((f / "table1.json").read_text())["args"]["seed"]
-        sets.append((f"dev 20x20, CPU, starts seed {seed} ({rows(f)[('euclid_c2', 20)]['episodes']})",
-                     row(f, "euclid_c2", 20), row(pgf, "los_c2", 20), True))
+        euc = row(f, "euclid_c2", 20)
+        sets.append((f"dev 20x20, CPU, starts seed {seed} ({euc[4]['episodes']})", euc, row(pgf, "los_c2", 20), True))
     if level0.exists():
         sets.append(("Table I 20x20, GPU without autotuning (200)", row(level0, "euclid_c2", 20), row(level0, "los_c2", 20), True))
     sets.append(("Table I 20x20, CPU (200)", row(HERE / "chunk2_euclid_table1_20_cpu", "euclid_c2", 20),
