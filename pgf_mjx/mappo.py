@@ -32,6 +32,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
+import os
 from typing import Any, Callable
 
 import jax
@@ -940,6 +941,7 @@ def train(
         "sgd_steps_per_s": (steady_steps / cfg.steps_per_update) * sgd_per_update / steady_t if steady_t > 0 else None,
         "devices": trainer.mesh.devices.size, "platform": jax.devices()[0].platform,
         "device_kind": jax.devices()[0].device_kind, "parameters": n_params,
+        "xla_flags": os.environ.get("XLA_FLAGS", ""),
         "stages": stage_summary(log.rows), "config": checkpoint.config_dict(cfg),
     }
     (run_dir / "summary.json").write_text(json.dumps(summary, indent=1))

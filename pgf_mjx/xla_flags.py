@@ -12,9 +12,11 @@
 A flag that `XLA_FLAGS` already names keeps the caller's value, e.g. `XLA_FLAGS=--xla_gpu_autotune_level=4`
 (XLA's own default) for autotuned kernels. The trainer (`train/mjx_train.py`) and the timing CLIs (`bench`,
 `breakdown`, `compute_time`) keep XLA's autotuning unless told otherwise (`autotune=True` below): they measure or
-need speed, their recorded figures were measured with it, and one 16-update training from the same policy took
-116 s without it against 98 s with it (H100, compilation included; results/screens/gpu_determinism/README.md).
-`XLA_FLAGS=--xla_gpu_autotune_level=0` gives them the evaluation's kernels.
+need speed, and their recorded figures were measured with it. Without it training is reproducible but slow: two
+16-update trainings from the same policy and seed wrote byte-identical policy files at 39k env-steps/s, against
+81k with autotuning, whose policy differed (one H100; results/screens/gpu_determinism/README.md).
+`train/mjx_train.py --deterministic`, or `XLA_FLAGS=--xla_gpu_autotune_level=0` for any of them, gives the
+evaluation's kernels.
 """
 
 from __future__ import annotations

@@ -43,3 +43,21 @@ def test_table1_trains_the_four_methods_by_default(tmp_path):
     calls = _calls(tmp_path, "table1.sh", "RUNS")
     assert [c[4] for c in calls] == ["pgf_mappo", "euclidean", "vanilla_mappo", "mappo_rnd"]
     assert all(c[5:] == ["--run-dir", f"RUNS/{c[4]}"] for c in calls)
+
+
+def test_deterministic_sets_the_evaluations_kernels_before_training(monkeypatch, capsys):
+    import importlib.util
+
+    import pytest
+
+    spec = importlib.util.spec_from_file_location("mjx_train", ROOT / "train" / "mjx_train.py")
+    trainer = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(trainer)
+    for extra, level0 in (([], False), (["--deterministic"], True)):
+        monkeypatch.setenv("XLA_FLAGS", "")
+        with pytest.raises(SystemExit):  # the flags are set, then the unknown preset stops it before training
+            trainer.main([*extra, "--preset", "no_such_preset"])
+        assert "unknown preset 'no_such_preset'" in capsys.readouterr().err
+        flags = os.environ["XLA_FLAGS"].split()
+        assert ("--xla_gpu_autotune_level=0" in flags) is level0
+        assert "--xla_cpu_enable_concurrency_optimized_scheduler=false" in flags
