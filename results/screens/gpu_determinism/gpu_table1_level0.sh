@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
-# Queued, not yet run. Table I at the evaluation's default since pgf_mjx/xla_flags.py (no GPU autotuning: the same
-# episodes in every process, README.md here), so the README's GPU rows can come from one reproducible setting.
+# Table I at the evaluation's default since pgf_mjx/xla_flags.py (no GPU autotuning: the same episodes in every
+# process, README.md here), so the README's GPU rows can come from one reproducible setting. Ran once per SET, one
+# H100 each (README.md here): table1 520 s (its files are results/eval/), ft20 369 s, chunk2 189 s
+# (gpu/{ft20,chunk2}_all_level0/).
 # One GPU call per SET (run from the repository root, carrying .whl), each with only its checkpoints in the tree:
 #   SET=table1  bash results/screens/gpu_carry.sh out checkpoints/pgf_mappo checkpoints/euclidean \
 #                 checkpoints/vanilla_mappo checkpoints/mappo_rnd          # every method, Table I's policies
