@@ -5,6 +5,7 @@ ever had it in its field of view), with the pursuer-target distances that explai
     python -m pgf_mjx.anatomy --method pid --size 15 --episodes 64 --layout-set dev --seed 11
     python -m pgf_mjx.anatomy --method pgf_mappo --checkpoints checkpoints/ft20 --size 15 --layout-set dev
     python -m pgf_mjx.anatomy --method pgf_mappo --checkpoints checkpoints/ft20 --size 20 --guidance   # A* vs straight line
+    python -m pgf_mjx.anatomy --method pgf_mappo --checkpoints checkpoints/ft20 --size 20 --evader-range 3   # a what-if
 
 Per episode (until it ends; each figure is read from the state after a step, so the spawn state
 itself is not counted): the first step the target is visible (-1: never), the steps it is visible,
@@ -14,7 +15,9 @@ adds how far the A* guidance is from what Euclidean guidance would give on the s
 HFSM mode, over agent-steps whose sub-goal is more than 1 m away, the share where the A* direction
 is more than 45 / 90 deg off the straight line to the sub-goal, and where the A* distance exceeds
 the straight-line one by more than 20% (a detour); and the same fractions by the straight-line
-distance to the sub-goal (1-3, 3-6, 6+ m, every mode). The starts,
+distance to the sub-goal (1-3, 3-6, 6+ m, every mode). `--evader-range M` runs the same starts against an
+evader that perceives pursuers at M m instead of the frozen evader's 4 m (`EnvConfig.evader_perception_range`):
+a diagnostic of how much its perception advantage over R_fov costs, never a setting to evaluate with. The starts,
 headings and evader keys are `evaluate`'s for the same --size, --layouts, --episodes, --seed and
 --layout-set; choose on dev layouts, never on the evaluation ones.
 """
@@ -175,15 +178,25 @@ def run(method: str, size: int, episodes: int, layouts: int = 50, steps: int = 5
                      family=family)[:2]
 
 
+def check_evader_range(metres: float | None) -> None:
+    """A what-if evader range must be a positive, finite distance (None: the frozen evader's)."""
+    if metres is not None and not (math.isfinite(metres) and metres > 0):
+        raise ValueError(f"--evader-range is the evader's perception range in metres, > 0; got {metres}")
+
+
 def run_setup(method_setup: tuple, size: int, episodes: int, layouts: int = 50, steps: int = 512, seed: int = 0,
-              layout_set: str = "dev", guidance: bool = False, family: str = "dense") -> tuple[list[dict], str, list[dict] | None]:
+              layout_set: str = "dev", guidance: bool = False, family: str = "dense",
+              evader_range: float | None = None) -> tuple[list[dict], str, list[dict] | None]:
     """`run` of a method already set up (`setup`'s switches and policy), plus, with `guidance`,
-    {"modes": `guidance_summary`, "bands": `guidance_bands`} of the same rollout (else None)."""
+    {"modes": `guidance_summary`, "bands": `guidance_bands`} of the same rollout (else None).
+    `evader_range` (m): the evader's perception range in place of the frozen 4 m (a diagnostic)."""
     from pgf_mjx import evaluate
 
     switches, policy = method_setup
     evaluate.check_family(family, [size])
-    ev = evaluate.Evaluator(size, episodes, layouts, steps, seed, layout_set, family)
+    check_evader_range(evader_range)
+    env = {} if evader_range is None else {"evader_perception_range": float(evader_range)}
+    ev = evaluate.Evaluator(size, episodes, layouts, steps, seed, layout_set, family, env_overrides=env)
     record = (lambda pe, s: {**trace_step(pe, s), **guidance_step(pe, s)}) if guidance else trace_step
     last, trace = ev.trace(switches, policy, record)
     episodes_ = classify(last.env.terminated, trace["seen"], trace["evader_sees"], trace["distance"], trace["r_fov"], trace["done"])
@@ -212,10 +225,13 @@ def main(argv=None) -> None:
     p.add_argument("--policy", action="append", default=[], metavar="NAME=DIR")
     p.add_argument("--guidance", action="store_true",
                    help="also: how far the A* guidance is from the straight line (methods with A* guidance)")
+    p.add_argument("--evader-range", type=float, default=None, metavar="M",
+                   help="what-if: the evader perceives pursuers at M m instead of the frozen 4 m (a diagnostic)")
     p.add_argument("--out", default=None, help="a JSON file for the per-episode records and the summary")
     args = p.parse_args(argv)
     policies = evaluate.parse_policies(p, args.policy)
     try:
+        check_evader_range(args.evader_range)
         evaluate.check_family(args.family, [args.size], "--size")
         method_setup = setup(args.method, args.checkpoints, policies)
     except (ValueError, FileNotFoundError) as e:
@@ -225,10 +241,12 @@ def main(argv=None) -> None:
                 f"{method_setup[0]['guidance']!r}: choose a method with A* guidance "
                 f"({', '.join(astar_methods(args.checkpoints))})")
     episodes, starts, guide = run_setup(method_setup, args.size, args.episodes, args.layouts, args.steps, args.seed,
-                                        args.layout_set, guidance=args.guidance, family=args.family)
+                                        args.layout_set, guidance=args.guidance, family=args.family,
+                                        evader_range=args.evader_range)
     rows = summary(episodes)
+    what_if = "" if args.evader_range is None else f", WHAT-IF evader perception range {args.evader_range:g} m (frozen: 4 m)"
     print(f"{args.method}, {args.size}x{args.size}, {args.episodes} episodes, {args.layout_set} layouts ({args.family}), "
-          f"seed {args.seed}, starts {starts}")
+          f"seed {args.seed}, starts {starts}{what_if}")
     print("| outcome | episodes | share | median closest distance (m) | median steps within R_fov "
           "| median steps the evader perceives a pursuer | median steps target seen |")
     print("|---|---|---|---|---|---|---|")

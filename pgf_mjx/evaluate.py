@@ -198,13 +198,16 @@ class Evaluator:
     the process: evaluations of the same shapes reuse it)."""
 
     def __init__(self, size: int, episodes: int, layouts: int, steps: int, seed: int, layout_set: str = "eval",
-                 family: str = "dense"):
+                 family: str = "dense", env_overrides: dict | None = None):
+        """`env_overrides`: `EnvConfig` fields changed for every run of this evaluator (diagnostics such as
+        `anatomy --evader-range`; never Table I, whose env is frozen)."""
         import jax
 
         from pgf_mjx import rule_eval
 
         self.size, self.episodes, self.layouts, self.steps, self.seed = size, episodes, layouts, steps, seed
         self.layout_set, self.family = layout_set, family
+        self.env_overrides = dict(env_overrides or {})
         self._envs: dict = {}  # sorted switches -> PGFEnv (host-built: layout bank, spawn tables)
         self.lay, self.pose = rule_eval.starts(self._env({}), episodes, seed)
         self.keys = jax.random.split(jax.random.PRNGKey(seed + 1), episodes)
@@ -220,7 +223,7 @@ class Evaluator:
 
         key = tuple(sorted(switches.items()))
         if key not in self._envs:
-            overrides = {"layout_set": self.layout_set, "layout_family": self.family}
+            overrides = {**self.env_overrides, "layout_set": self.layout_set, "layout_family": self.family}
             self._envs[key] = rule_eval.make_envs(self.size, self.layouts, switches, overrides)
         return self._envs[key]
 
@@ -240,7 +243,8 @@ class Evaluator:
         return policy_weights(policy)
 
     def _fn(self, switches: dict, nets):
-        key = (self.size, self.layouts, self.layout_set, self.family, self.episodes, self.steps, tuple(sorted(switches.items())),
+        key = (self.size, self.layouts, self.layout_set, self.family, tuple(sorted(self.env_overrides.items())),
+               self.episodes, self.steps, tuple(sorted(switches.items())),
                None if nets is None else (nets.obs_size, repr(nets.module)))
         if key not in _COMPILED:
             pe = self._env(switches)

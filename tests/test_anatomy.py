@@ -68,6 +68,27 @@ def test_cli_bad_arguments_are_errors_before_anything_compiles(capsys):
     assert "one method at a time" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         anatomy.main(["--method", "pgf_mappo", "--checkpoints", "no/such/folder"])
+    for bad in ("0", "-1", "nan", "inf"):
+        with pytest.raises(SystemExit):
+            anatomy.main(["--method", "pid", "--evader-range", bad])
+        assert "perception range in metres, > 0" in capsys.readouterr().err
+
+
+def test_what_if_evader_range_reaches_the_env_on_the_same_starts_and_compiles_apart():
+    """The override builds its own env (host-side, nothing compiled) with the starts of the frozen evader's."""
+    from pgf_mjx import evaluate
+
+    frozen = evaluate.Evaluator(10, 3, 4, 24, seed=2)
+    near = evaluate.Evaluator(10, 3, 4, 24, seed=2, env_overrides={"evader_perception_range": 2.5})
+    assert frozen._env({}).env.cfg.evader_perception_range == 4.0
+    assert near._env({}).env.cfg.evader_perception_range == 2.5
+    assert near.starts == frozen.starts
+    # the process-wide cache of rollouts (jit wrappers, compiled on their first call) keys on the override:
+    # with one key for both, the second would get the first's env
+    assert near._fn({}, None)[0].env.cfg.evader_perception_range == 2.5
+    assert frozen._fn({}, None)[0].env.cfg.evader_perception_range == 4.0
+    with pytest.raises(ValueError, match="unknown EnvConfig keys"):
+        evaluate.Evaluator(10, 3, 4, 24, seed=2, env_overrides={"evader_range": 2.5})
 
 
 def guidance_trace():
