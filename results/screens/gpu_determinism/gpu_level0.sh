@@ -30,15 +30,5 @@ tr level0_1 "--xla_gpu_autotune_level=0"  # the trainer's own default is XLA's l
 tr level4 "--xla_gpu_autotune_level=4"
 tr level0_2 "--xla_gpu_autotune_level=0"
 (cd /tmp/tr && sha1sum */policy.msgpack > hashes.txt; tar czf $OUT/train_level0.tgz --exclude=policy.msgpack --exclude='*.msgpack' . )
-python3 - <<'PY'
-import hashlib, json, pathlib
-print("| training | policy hash | env-steps/s | wall s |\n|---|---|---|---|")
-for d in sorted(p for p in pathlib.Path("/tmp/tr").iterdir() if p.is_dir()):
-    try:
-        s = json.loads((d / "summary.json").read_text())
-        h = hashlib.sha1((d / "policy.msgpack").read_bytes()).hexdigest()[:12]
-    except (OSError, ValueError) as e:
-        print(f"| {d.name} | failed: {type(e).__name__} | | |"); continue
-    print(f"| {d.name} | {h} | {s.get('env_steps_per_s', 0):,.0f} | {s.get('wall_s', 0):.0f} |")
-PY
+python3 results/screens/gpu_determinism/train_table.py /tmp/tr  # (was an inline copy of this script when it ran)
 echo "done at $((SECONDS-T0)) s"
