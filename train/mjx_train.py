@@ -5,13 +5,14 @@
     python train/mjx_train.py --preset paper --resume --time-limit 520   # continue a chunk
     python train/mjx_train.py --preset table1 --method euclidean  # a Table I baseline (train/table1.sh)
     python train/mjx_train.py num_envs=64 learning_rate=1e-4 stage_steps=2e4,2e4,2e4,2e4,4e4
-    python train/mjx_train.py --preset table1 --deterministic   # the same policy file from every GPU process
+    python train/mjx_train.py --preset table1 --deterministic   # reproducible on a GPU, at about half the speed
 
 On a GPU, training keeps XLA's kernel autotuning by default: the fastest kernels, picked anew by each process, so
 two runs of one command and seed give different policies. --deterministic turns autotuning off
 (`--xla_gpu_autotune_level=0`, as the evaluation does): two 16-update trainings from one policy and seed then
 wrote byte-identical policy files, at about half the env steps per second (39k against 81k on one H100,
-results/screens/gpu_determinism/README.md). The flag changes nothing on a CPU.
+results/screens/gpu_determinism/README.md; tested on one H100 machine, not across cards). Give it again with
+--resume, or the continued run compiles autotuned kernels. The flag changes nothing on a CPU.
 
 KEY=VALUE overrides set `pgf_mjx.mappo.TrainConfig` fields (unknown keys are an error). The run
 folder (--run-dir, default runs/<preset>) receives metrics.csv, tb/ (TensorBoard), resume/ (the
@@ -39,7 +40,7 @@ def main(argv=None) -> dict:
                    help="seconds: stop at the last checkpoint boundary reachable in time (then --resume)")
     p.add_argument("--max-updates", type=int, default=None, help="stop at the first checkpoint at or after this many updates")
     p.add_argument("--deterministic", action="store_true",
-                   help="GPU: no XLA kernel autotuning, so every process trains the same policy (about half the speed)")
+                   help="GPU: no XLA kernel autotuning, so repeated runs train the same policy (about half the speed; repeat it with --resume)")
     args = p.parse_args(argv)
 
     sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))

@@ -16,3 +16,9 @@ for m in 4 3 2; do
   python -m pgf_mjx.anatomy --method pid --size 20 --episodes 200 --layout-set dev --seed 11 --evader-range $m \
     --out $D/pid_20_dev_s11_e200_range$m.json > $D/pid_range$m.txt 2>&1
 done
+# Euclidean's chunk 2 (the equal-budget baseline) at the same three ranges: do the two fine-tunes separate against a
+# weaker evader?
+for m in 4 3 2; do
+  python -m pgf_mjx.anatomy --method euclidean --checkpoints checkpoints/chunk2 --size 20 --episodes 200 --layout-set dev \
+    --seed 11 --evader-range $m --out $D/euclidean_chunk2_20_dev_s11_e200_range$m.json > $D/euclidean_chunk2_range$m.txt 2>&1
+done
