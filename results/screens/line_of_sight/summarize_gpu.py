@@ -352,6 +352,14 @@ def equal_budget(level0: Path) -> list[str]:
            f"PGF-MAPPO only {t['only_method']}, McNemar p = {t['mcnemar_p']:.2g} (sets taken as fixed; one training "
            "seed per method, so this is about these two policies, not the recipes; the pooling was chosen after "
            "the rows were seen)."]
+    dev0 = ROOT / "results/screens/gpu_determinism/gpu/dev_level0"
+    if dev0.exists():  # the same 1000 dev starts as the first set, without autotuning (../gpu_determinism/README.md)
+        c2, c1 = (counts(row(dev0, e, 20), row(dev0, g, 20)) for e, g in (("euclid_c2", "los_c2"), ("euclid_ft20", "los_s0")))
+        t0 = pool([c2] + cs[1:])
+        md += ["", f"The first set's 1000 dev starts again without autotuning (`../gpu_determinism/gpu/dev_level0`, "
+               f"{device(dev0)}): chunk 2 against chunk 2 {fmt_pair(c2)}; chunk 1 against chunk 1 {fmt_pair(c1)} "
+               f"(both / Euclidean only / PGF only). With that draw in its place the pool is Euclidean only "
+               f"{t0['only_reference']}, PGF-MAPPO only {t0['only_method']}, McNemar p = {t0['mcnemar_p']:.2g}."]
     return md
 
 
