@@ -1,10 +1,13 @@
 """train/ft20.sh and train/table1.sh hand the trainer the overrides they document (a stand-in python3 on
 PATH records each command line instead of training)."""
 
+import importlib.util
 import os
 import shlex
 import subprocess
 from pathlib import Path
+
+import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -46,10 +49,6 @@ def test_table1_trains_the_four_methods_by_default(tmp_path):
 
 
 def test_deterministic_sets_the_evaluations_kernels_before_training(monkeypatch, capsys):
-    import importlib.util
-
-    import pytest
-
     spec = importlib.util.spec_from_file_location("mjx_train", ROOT / "train" / "mjx_train.py")
     trainer = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(trainer)
