@@ -88,6 +88,12 @@ class TrainConfig:
     # steps; how the committed policies were trained), "point" = of the agent's position
     # (`astar.point_distance`). A reward setting: the policy's inputs are the same either way
     potential_at: str = "cell"
+    # RewardConfig.sighting / .exposure, two terms beyond the paper (0 = off, as every committed policy
+    # was trained): a team bonus each time the team acquires the target, and a per-step penalty for each
+    # pursuer the evader perceives while the team neither sees it nor holds a valid LKP. Reward
+    # settings: the policy's inputs are the same either way
+    sighting: float = 0.0
+    exposure: float = 0.0
     # rollout
     num_envs: int = 32
     unroll_length: int = 16
@@ -160,6 +166,10 @@ class TrainConfig:
         for name in ("discount", "gae_lambda", "success_smoothing", "min_stage_fraction"):
             if not 0 <= getattr(self, name) <= 1:
                 raise ValueError(f"{name} must be in [0, 1], got {getattr(self, name)}")
+        if not self.sighting >= 0:
+            raise ValueError(f"sighting is a bonus: give a value >= 0 (0 = off), got {self.sighting}")
+        if not self.exposure <= 0:
+            raise ValueError(f"exposure is a penalty: give a value <= 0 (0 = off), got {self.exposure}")
         if self.obs_clip is not None and not self.obs_clip > 0:
             raise ValueError(f"obs_clip must be > 0 or None, got {self.obs_clip}")
         if self.rnd_coef < 0 or self.rnd_steps < 1:
@@ -280,7 +290,8 @@ def make_env(cfg: TrainConfig):
 
     pgf_cfg = make_pgf_config(
         auto_reset=True, **cfg.pgf_switches,
-        reward=dataclasses.replace(make_pgf_config().reward, gamma=cfg.discount, potential_at=cfg.potential_at),
+        reward=dataclasses.replace(make_pgf_config().reward, gamma=cfg.discount, potential_at=cfg.potential_at,
+                                   sighting=cfg.sighting, exposure=cfg.exposure),
     )
     env_cfg = arena_config(cfg.train_arena, cfg.train_layouts, layout_set="dev", layout_seed=cfg.train_layout_seed,
                            layout_family=cfg.train_layout_family)
@@ -798,6 +809,13 @@ def stage_summary(rows: list[dict]) -> list[dict]:
     return out
 
 
+def next_segment_fits(elapsed: float, seg_times: list[float], time_limit: float) -> bool:
+    """Whether one more segment ends within `time_limit` s, at 1.1 x the longest of the last three
+    segments. The first segment holds the compilation: it counts only until another segment exists."""
+    recent = (seg_times[1:] or seg_times)[-3:]
+    return elapsed + 1.1 * max(recent) <= time_limit
+
+
 def train(
     cfg: TrainConfig,
     run_dir: str,
@@ -926,7 +944,7 @@ def train(
             seg_times.append(time.perf_counter() - seg_t0)
             seg_t0 = time.perf_counter()
             elapsed = time.perf_counter() - t_start
-            if not finished and time_limit is not None and elapsed + 1.1 * max(seg_times[-3:]) > time_limit:
+            if not finished and time_limit is not None and not next_segment_fits(elapsed, seg_times, time_limit):
                 stopped_for_time = True
                 progress(f"stopping for the time limit at update {u} ({elapsed:.0f} s); continue with --resume")
                 break

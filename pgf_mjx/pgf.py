@@ -254,7 +254,8 @@ class PGFState:
     tick: Int[Array, ""]  # steps since `reset`, through auto-resets (the replanning clock)
     obs: Float[Array, "n obs"]
     reward: Float[Array, " n"]
-    info: dict  # "reward/<name>" (n,), "coverage", "new_cells" (team), "pursuit" (fraction)
+    info: dict  # "reward/<name>" (n,), "coverage", "new_cells" (team), "pursuit" (fraction),
+    # "acquired" (team, 1 on a step the team acquired the target), "exposed" (n,: perceived by the evader unseen)
 
     # shortcuts for readers and renderers
     @property
@@ -427,7 +428,8 @@ class PGFEnv:
         n = self.n_pursuers
         zeros = jp.zeros((n,))
         info = {f"reward/{name}": zeros for name in reward.TERMS}
-        info.update(coverage=self._coverage(layer, es), new_cells=jp.float32(0.0), pursuit=jp.float32(0.0))
+        info.update(coverage=self._coverage(layer, es), new_cells=jp.float32(0.0), pursuit=jp.float32(0.0),
+                    acquired=jp.float32(0.0), exposed=zeros)
         return PGFState(env=es, layer=layer, stage=stage, tick=tick, obs=self._observe(layer, es), reward=zeros, info=info)
 
     def step(self, state: PGFState, action: Float[Array, "n 2"]) -> PGFState:
@@ -459,6 +461,12 @@ class PGFEnv:
         progress = jp.linalg.norm(old_xy - h0.subgoal, axis=-1) - jp.linalg.norm(new_xy - h0.subgoal, axis=-1)
         if self.cfg.guidance == "none":  # Vanilla: no sub-goal reaches the learner, nor its progress reward
             progress = jp.zeros_like(progress)
+        # the team acquires the target: some pursuer sees it where the team held no valid LKP before
+        # the step (`reward.sighting`); a pursuer is exposed when the evader perceives it and the team
+        # neither sees the target nor holds a valid LKP after it (`reward.exposure`)
+        seen_now = jp.any(es.sensors.target_visible) & (not self.cfg.search_only)
+        acquired = seen_now & ~h0.lkp_valid & ~done
+        exposed = es.sensors.evader_sees[:n] & ~layer.hfsm.lkp_valid & ~done
         stage = curriculum.stage(state.stage)
         named = reward.terms(
             stage, self.cfg.reward,
@@ -472,6 +480,8 @@ class PGFEnv:
             exploring=exploring,
             new_cells=new_cells,
             goal_progress=jp.where(same_goal, progress, 0.0),
+            acquired=acquired,
+            exposed=exposed,
         )
         if self.cfg.guidance == "none":
             named = {**named, "potential": jp.zeros((n,)), "align": jp.zeros((n,))}
@@ -480,6 +490,8 @@ class PGFEnv:
             coverage=self._coverage(layer, es),
             new_cells=jp.where(done | fresh, 0.0, jp.sum(layer.belief.observed & ~state.layer.belief.observed)).astype(jp.float32),
             pursuit=jp.mean((layer.hfsm.mode == hfsm.PURSUIT).astype(jp.float32)),
+            acquired=acquired.astype(jp.float32),
+            exposed=exposed.astype(jp.float32),
         )
         return PGFState(
             env=es, layer=layer, stage=state.stage, tick=tick, obs=self._observe(layer, es),

@@ -7,6 +7,13 @@ collision in the episode, +6000 as the paper says), static penalty -1 per step b
 lambda_pot = 1 per metre of A* distance, lambda_align = 0.5, exploration +0.5 per newly observed
 cell and +1 per metre of progress to the assigned sub-goal. Every pursuer receives the team's
 capture bonus. The time and collision weights come from the curriculum stage.
+
+Two terms beyond the paper, both off (0) by default and in every committed policy, aimed at the
+episodes in which the target is never seen (the evader perceives pursuers at 4 m, they detect it at
+R_fov = 2 m): `sighting`, a team bonus on each step the team acquires the target (some pursuer sees
+it while the team held no valid LKP: the first sighting of an episode, or one after the LKP
+expired), and `exposure`, a per-pursuer penalty on each step the evader perceives that pursuer
+while the team neither sees the target nor holds a valid LKP (the steps it flees unseen).
 """
 
 from __future__ import annotations
@@ -22,7 +29,7 @@ from pgf_mjx.curriculum import Stage
 POTENTIAL_AT = ("cell", "point")
 """Where Phi reads the A* distance field (`RewardConfig.potential_at`): the agent's cell or its position."""
 
-TERMS = ("time", "capture", "collision", "static", "potential", "align", "explore")
+TERMS = ("time", "capture", "collision", "static", "potential", "align", "explore", "sighting", "exposure")
 """The names of `terms`' entries, in order (logged as `reward/<name>`)."""
 
 
@@ -42,10 +49,16 @@ class RewardConfig:
     # cell, constant across it: the potential moves in 0.25 m steps, how the committed policies were
     # trained), "point" = `astar.point_distance`, which changes with the position inside a cell
     potential_at: str = "cell"
+    sighting: float = 0.0  # team bonus per acquisition of the target (>= 0; 0 = off)
+    exposure: float = 0.0  # per step a pursuer is perceived by the evader, unseen by the team (<= 0; 0 = off)
 
     def __post_init__(self):
         if self.potential_at not in POTENTIAL_AT:
             raise ValueError(f"potential_at must be one of {POTENTIAL_AT}, got {self.potential_at!r}")
+        if not self.sighting >= 0:  # also refuses nan
+            raise ValueError(f"reward.sighting is a bonus: give a value >= 0 (0 = off), got {self.sighting!r}")
+        if not self.exposure <= 0:
+            raise ValueError(f"reward.exposure is a penalty: give a value <= 0 (0 = off), got {self.exposure!r}")
 
 
 def potential(astar_distance: Float[Array, " n"], cfg: RewardConfig) -> Float[Array, " n"]:
@@ -67,6 +80,8 @@ def terms(
     exploring: Bool[Array, " n"],
     new_cells: Float[Array, " n"],
     goal_progress: Float[Array, " n"],
+    acquired: Bool[Array, ""] | None = None,
+    exposed: Bool[Array, " n"] | None = None,
 ) -> dict[str, Float[Array, " n"]]:
     """The named reward terms of one step, per pursuer.
 
@@ -76,12 +91,17 @@ def terms(
       v_guide: body-frame guidance vector; a pursuer's velocity is (speed, 0) in its body frame.
       new_cells: cells this pursuer's sensing observed for the first time this step.
       goal_progress: decrease of the distance to the assigned sub-goal this step (m).
+      acquired: the team acquired the target this step (see the module docstring); None = False.
+      exposed: the evader perceives this pursuer while the team has no sighting or valid LKP;
+        None = False.
     """
     n = speed.shape[0]
     ones = jp.ones((n,))
     clean = episode_collisions == 0
     bonus = jp.where(captured, jp.where(clean, cfg.clean_capture, cfg.capture), 0.0)
     explore = stage.exploration_scale * (cfg.new_cell * new_cells + cfg.progress * goal_progress)
+    acquired = jp.bool_(False) if acquired is None else acquired
+    exposed = jp.zeros((n,), bool) if exposed is None else exposed
     return {
         "time": stage.time_penalty * ones,
         "capture": bonus * ones,
@@ -90,6 +110,8 @@ def terms(
         "potential": cfg.potential * (cfg.gamma * phi_next - phi),
         "align": cfg.align * jp.clip(speed * v_guide[:, 0], 0.0, 1.0) * speed,
         "explore": jp.where(exploring, explore, 0.0),
+        "sighting": cfg.sighting * acquired.astype(jp.float32) * ones,
+        "exposure": cfg.exposure * exposed.astype(jp.float32),
     }
 
 

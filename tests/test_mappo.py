@@ -176,6 +176,28 @@ def test_potential_at_reaches_the_reward_of_the_training_env():
     assert "potential_at" not in mappo.make_train_config("default", potential_at="point").pgf_switches
 
 
+def test_sighting_and_exposure_reach_the_reward_of_the_training_env():
+    r = mappo.make_env(mappo.make_train_config("default")).cfg.reward
+    assert (r.sighting, r.exposure) == (0.0, 0.0)  # off, as the committed policies were trained
+    r = mappo.make_env(mappo.make_train_config("default", {"sighting": "500", "exposure": "-2"})).cfg.reward
+    assert (r.sighting, r.exposure) == (500.0, -2.0)
+    assert not {"sighting", "exposure"} & set(mappo.make_train_config("default", sighting=1.0).pgf_switches)
+    with pytest.raises(ValueError, match="sighting is a bonus"):
+        mappo.make_train_config("default", sighting=-5.0)
+    with pytest.raises(ValueError, match="exposure is a penalty"):
+        mappo.make_train_config("default", exposure=2.0)
+
+
+def test_time_limit_estimate_leaves_out_the_compiling_segment():
+    # the first segment holds the compilation (here 95 s against 26 s for the others): a run at 158 s
+    # with a 250 s limit has room for one more 26 s segment
+    assert mappo.next_segment_fits(158.0, [95.0, 26.0, 26.0, 26.0], 250.0)
+    assert not mappo.next_segment_fits(230.0, [95.0, 26.0, 26.0, 26.0], 250.0)
+    assert not mappo.next_segment_fits(100.0, [95.0], 200.0)  # nothing else known yet: the first counts
+    assert mappo.next_segment_fits(100.0, [95.0], 205.0)
+    assert not mappo.next_segment_fits(120.0, [20.0, 30.0, 60.0, 20.0], 180.0)  # the longest of the last three
+
+
 def test_dense_training_arena_uses_dev_layouts_only():
     from pgf_mjx import layout
 

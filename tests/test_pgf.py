@@ -172,6 +172,32 @@ def test_hfsm_modes_follow_the_target(rollout):
     assert vis.any()
 
 
+def test_acquisition_and_exposure_flags_follow_the_sightings(rollout):
+    """`info["acquired"]` (the `reward.sighting` event) fires on an episode's first sighting, and
+    only where the team held no valid LKP; `info["exposed"]` marks the pursuers the evader perceives
+    while the team has no sighting or valid LKP."""
+    st = rollout.states
+    vis = st.env.sensors.target_visible.any(-1)  # (T + 1, B)
+    valid = st.layer.hfsm.lkp_valid
+    first = st.env.step == 0  # a reset or an auto-reset: no transition into this state
+    acq = st.info["acquired"]
+    assert np.all(acq[0] == 0) and np.all(acq[first] == 0)
+    expected = vis[1:] & ~valid[:-1] & ~first[1:]
+    np.testing.assert_array_equal(acq[1:] == 1, expected)
+    assert expected.sum() >= 1  # the rollout has acquisitions
+    for b in range(B):  # the first sighting of each episode after its start is an acquisition
+        starts = np.flatnonzero(first[:, b])
+        for s0, s1 in zip(starts, [*starts[1:], T + 1]):
+            seen = np.flatnonzero(vis[s0:s1, b])
+            if seen.size and seen[0] > 0:
+                assert acq[s0 + seen[0], b] == 1
+    exp = st.info["exposed"]
+    want = st.env.sensors.evader_sees & ~valid[..., None] & ~first[..., None]
+    np.testing.assert_array_equal(exp[1:] == 1, want[1:])
+    assert want.any() and (st.env.sensors.evader_sees & valid[..., None]).any()  # both cases occur
+    assert np.all(st.info["reward/sighting"] == 0) and np.all(st.info["reward/exposure"] == 0)  # off by default
+
+
 def test_pid_captures_a_cornered_evader(rollout):
     pe = rollout.pgf
     pose = jp.array([[1.8, 1.6, 3.9], [0.5, 2.6, -1.5], [2.6, 0.5, 3.1], [0.6, 0.6, 0.8]])

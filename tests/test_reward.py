@@ -63,3 +63,23 @@ def test_alignment_and_exploration_terms():
     np.testing.assert_allclose(np.asarray(t["explore"]), [*exp, 0.0], rtol=1e-6)  # Exploration mode only
     total = reward.total(t)
     np.testing.assert_allclose(np.asarray(total), sum(np.asarray(x) for x in t.values()), rtol=1e-6)
+
+
+def test_sighting_and_exposure_terms_are_off_by_default_and_scale_with_their_weights():
+    t, _ = _terms(acquired=jp.bool_(True), exposed=jp.array([True, False, True]))
+    np.testing.assert_array_equal(np.asarray(t["sighting"]), [0.0] * 3)  # defaults: off
+    np.testing.assert_array_equal(np.asarray(t["exposure"]), [0.0] * 3)
+    cfg = reward.RewardConfig(sighting=500.0, exposure=-2.0)
+    _, a = _terms()
+    on = reward.terms(curriculum.stage(4), cfg, **{**a, "acquired": jp.bool_(True), "exposed": jp.array([True, False, True])})
+    np.testing.assert_array_equal(np.asarray(on["sighting"]), [500.0] * 3)  # a team bonus, every pursuer
+    np.testing.assert_array_equal(np.asarray(on["exposure"]), [-2.0, 0.0, -2.0])  # per pursuer
+    off = reward.terms(curriculum.stage(4), cfg, **a)  # not given: nothing acquired, nobody exposed
+    assert float(np.abs(np.asarray(off["sighting"])).sum() + np.abs(np.asarray(off["exposure"])).sum()) == 0.0
+    assert set(on) == set(reward.TERMS)
+
+
+@pytest.mark.parametrize("key,value", [("sighting", -1.0), ("sighting", float("nan")), ("exposure", 1.0), ("exposure", float("nan"))])
+def test_sighting_and_exposure_refuse_the_wrong_sign(key, value):
+    with pytest.raises(ValueError, match=f"reward.{key}"):
+        reward.RewardConfig(**{key: value})
