@@ -14,7 +14,9 @@
 # each training's --time-limit. EXTRA="NAME=FOLDER ..." adds policies to both evaluations.
 # Call 1 (H100, 568 s): both variants, TL=250; sight stopped for the time limit at 48 of 96 updates (its first
 # segment, with the compilation, counted in the trainer's estimate; fixed since): its folder is gpu/train_sight_half.
-# Call 2: VARIANTS="sight:sighting=1000" TL=330 EXTRA="sight_half=results/screens/sighting/gpu/train_sight_half".
+# Call 2 (H100, 350 s): VARIANTS="sight:sighting=1000" TL=330 EXTRA="sight_half=results/screens/sighting/gpu/train_sight_half".
+# Call 3: VARIANTS="sight_s2@2:sighting=1000 redraw:" TL=300: sighting at another training seed, and the committed
+# chunk 2's own command again (seed 1, no term), for the spread of one recipe between trainings.
 set -uo pipefail
 source results/screens/line_of_sight/gpu_preamble.sh
 L=${LIMIT:-590}
@@ -23,9 +25,10 @@ VARIANTS=${VARIANTS:-"sight:sighting=1000 expo:exposure=-2"}
 P=(--policy los_c2=checkpoints/chunk2/los/pgf_mappo) M=(los_c2)
 for e in ${EXTRA:-}; do P+=(--policy $e); M+=(${e%%=*}); done
 for v in $VARIANTS; do
-  name=${v%%:*}; ov=${v#*:}
+  name=${v%%:*}; ov=${v#*:}; seed=1  # NAME[@SEED]:KEY=VALUE[,KEY=VALUE...]; SEED is the training seed (default 1)
+  case $name in *@*) seed=${name#*@}; name=${name%@*};; esac
   if [ $(left) -gt 300 ]; then
-    TL=${TL:-250} ft $name 1 line_of_sight=true init_policy=checkpoints/ft20/los/pgf_mappo ${ov//,/ }
+    TL=${TL:-250} ft $name $seed line_of_sight=true init_policy=checkpoints/ft20/los/pgf_mappo ${ov//,/ }
     [ -f /tmp/run/$name/policy.msgpack ] && { P+=(--policy $name=/tmp/run/$name); M+=($name); }
   fi
 done
