@@ -94,7 +94,7 @@ def main() -> None:
 
     out.append(f"| los_c2 (`../line_of_sight/anatomy_cpu/`) | {split(ref)} | - |")
     cap_ref = [e["outcome"] == "captured" for e in ref["episodes"]]
-    for name in ("sight_half", "sight", "expo"):
+    for name in TRAININGS:
         path = HERE / "anatomy_cpu" / f"{name}_20_dev_s11.json"
         if not path.exists():
             continue
