@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The failure split of the three sighting-screen policies on the 200 dev 20x20 starts (seed 11) of
+# The failure split of the five trainings of gpu_sighting.sh on the 200 dev 20x20 starts (seed 11) of
 # ../line_of_sight/anatomy_cpu/, where the committed chunk 2 (checkpoints/chunk2/los) gave 109 / 24 / 67
 # (captured / seen and lost / never seen). 2-core CPU, one process at a time (~4.5 min a policy). Needs the policy
 # folders gpu/train_NAME (gpu_sighting.sh's trainings; their policy.msgpack files are not committed). A policy

@@ -15,8 +15,8 @@
 # Call 1 (H100, 568 s): both variants, TL=250; sight stopped for the time limit at 48 of 96 updates (its first
 # segment, with the compilation, counted in the trainer's estimate; fixed since): its folder is gpu/train_sight_half.
 # Call 2 (H100, 350 s): VARIANTS="sight:sighting=1000" TL=330 EXTRA="sight_half=results/screens/sighting/gpu/train_sight_half".
-# Call 3: VARIANTS="sight_s2@2:sighting=1000 redraw:" TL=300: sighting at another training seed, and the committed
-# chunk 2's own command again (seed 1, no term), for the spread of one recipe between trainings.
+# Call 3 (H200, 537 s): LIMIT=585 VARIANTS="sight_s2@2:sighting=1000 redraw:" TL=260: sighting at another training
+# seed, and the committed chunk 2's own command again (seed 1, no term), for the spread of one recipe between trainings.
 set -uo pipefail
 source results/screens/line_of_sight/gpu_preamble.sh
 L=${LIMIT:-590}
