@@ -166,17 +166,14 @@ class TrainConfig:
         for name in ("discount", "gae_lambda", "success_smoothing", "min_stage_fraction"):
             if not 0 <= getattr(self, name) <= 1:
                 raise ValueError(f"{name} must be in [0, 1], got {getattr(self, name)}")
-        if not self.sighting >= 0:
-            raise ValueError(f"sighting is a bonus: give a value >= 0 (0 = off), got {self.sighting}")
-        if not self.exposure <= 0:
-            raise ValueError(f"exposure is a penalty: give a value <= 0 (0 = off), got {self.exposure}")
         if self.obs_clip is not None and not self.obs_clip > 0:
             raise ValueError(f"obs_clip must be > 0 or None, got {self.obs_clip}")
         if self.rnd_coef < 0 or self.rnd_steps < 1:
             raise ValueError(f"rnd_coef must be >= 0 and rnd_steps >= 1, got {self.rnd_coef}, {self.rnd_steps}")
         if not 0 < self.clip_epsilon < 1:
             raise ValueError(f"clip_epsilon must be in (0, 1), got {self.clip_epsilon}")
-        RewardConfig(potential_at=self.potential_at)  # its check, with the config, before a run starts
+        # its checks, with the config, before a run starts
+        RewardConfig(potential_at=self.potential_at, sighting=self.sighting, exposure=self.exposure)
         if self.env == "pgf":
             from pgf_mjx.pgf import make_pgf_config
 
