@@ -80,8 +80,8 @@ def terms(
     exploring: Bool[Array, " n"],
     new_cells: Float[Array, " n"],
     goal_progress: Float[Array, " n"],
-    acquired: Bool[Array, ""] | None = None,
-    exposed: Bool[Array, " n"] | None = None,
+    acquired: Bool[Array, ""],
+    exposed: Bool[Array, " n"],
 ) -> dict[str, Float[Array, " n"]]:
     """The named reward terms of one step, per pursuer.
 
@@ -91,17 +91,14 @@ def terms(
       v_guide: body-frame guidance vector; a pursuer's velocity is (speed, 0) in its body frame.
       new_cells: cells this pursuer's sensing observed for the first time this step.
       goal_progress: decrease of the distance to the assigned sub-goal this step (m).
-      acquired: the team acquired the target this step (see the module docstring); None = False.
-      exposed: the evader perceives this pursuer while the team has no sighting or valid LKP;
-        None = False.
+      acquired: the team acquired the target this step (see the module docstring).
+      exposed: the evader perceives this pursuer while the team has no sighting or valid LKP.
     """
     n = speed.shape[0]
     ones = jp.ones((n,))
     clean = episode_collisions == 0
     bonus = jp.where(captured, jp.where(clean, cfg.clean_capture, cfg.capture), 0.0)
     explore = stage.exploration_scale * (cfg.new_cell * new_cells + cfg.progress * goal_progress)
-    acquired = jp.bool_(False) if acquired is None else acquired
-    exposed = jp.zeros((n,), bool) if exposed is None else exposed
     return {
         "time": stage.time_penalty * ones,
         "capture": bonus * ones,

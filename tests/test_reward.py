@@ -18,7 +18,7 @@ def _terms(stage=curriculum.stage(4), **over):
         speed=jp.array([0.0, 0.6, 1.2]), phi=jp.asarray(-rng.uniform(0, 10, 3), jp.float32),
         phi_next=jp.asarray(-rng.uniform(0, 10, 3), jp.float32), v_guide=jp.array([[1.0, 0.0], [0.6, 0.8], [-1.0, 0.0]]),
         exploring=jp.array([True, True, False]), new_cells=jp.array([3.0, 0.0, 5.0]),
-        goal_progress=jp.array([0.2, -0.1, 0.3]),
+        goal_progress=jp.array([0.2, -0.1, 0.3]), acquired=jp.bool_(False), exposed=jp.zeros(3, bool),
     )
     args.update(over)
     return reward.terms(stage, CFG, **args), args
@@ -74,7 +74,7 @@ def test_sighting_and_exposure_terms_are_off_by_default_and_scale_with_their_wei
     on = reward.terms(curriculum.stage(4), cfg, **{**a, "acquired": jp.bool_(True), "exposed": jp.array([True, False, True])})
     np.testing.assert_array_equal(np.asarray(on["sighting"]), [500.0] * 3)  # a team bonus, every pursuer
     np.testing.assert_array_equal(np.asarray(on["exposure"]), [-2.0, 0.0, -2.0])  # per pursuer
-    off = reward.terms(curriculum.stage(4), cfg, **a)  # not given: nothing acquired, nobody exposed
+    off = reward.terms(curriculum.stage(4), cfg, **a)  # nothing acquired, nobody exposed
     assert float(np.abs(np.asarray(off["sighting"])).sum() + np.abs(np.asarray(off["exposure"])).sum()) == 0.0
     assert set(on) == set(reward.TERMS)
 
