@@ -14,8 +14,6 @@
 # for the four policies then took 72 s in a second call on the warm machine (its command is the first ev line).
 set -uo pipefail
 source results/screens/line_of_sight/gpu_preamble.sh
-L=${LIMIT:-590}
-left() { echo $((L - (SECONDS - T0))); }
 TL=260 ft los_c2 1 line_of_sight=true init_policy=checkpoints/ft20/los/pgf_mappo
 P=(--policy los_s0=checkpoints/ft20/los/pgf_mappo --policy los_c2=/tmp/run/los_c2) M=(los_s0 los_c2)
 E=$(($(left) - 25)); [ $E -gt 200 ] && E=200

@@ -13,8 +13,6 @@
 # Results: summarize_gpu.py, section 10 (extract train_NAME.tgz into gpu/train_NAME/, each evaluation's .tgz into gpu/).
 set -uo pipefail
 source results/screens/line_of_sight/gpu_preamble.sh
-L=${LIMIT:-590}
-left() { echo $((L - (SECONDS - T0))); }
 C2=checkpoints/chunk2
 P=(--policy los_s0=checkpoints/ft20/los/pgf_mappo --policy los_c2=$C2/los/pgf_mappo
    --policy euclid_ft20=checkpoints/ft20/euclidean --policy euclid_c2=$C2/euclidean)

@@ -19,8 +19,6 @@
 # seed, and the committed chunk 2's own command again (seed 1, no term), for the spread of one recipe between trainings.
 set -uo pipefail
 source results/screens/line_of_sight/gpu_preamble.sh
-L=${LIMIT:-590}
-left() { echo $((L - (SECONDS - T0))); }
 VARIANTS=${VARIANTS:-"sight:sighting=1000 expo:exposure=-2"}
 P=(--policy los_c2=checkpoints/chunk2/los/pgf_mappo) M=(los_c2)
 for e in ${EXTRA:-}; do P+=(--policy $e); M+=(${e%%=*}); done
