@@ -6,6 +6,7 @@ ever had it in its field of view), with the pursuer-target distances that explai
     python -m pgf_mjx.anatomy --method pgf_mappo --checkpoints checkpoints/ft20 --size 15 --layout-set dev
     python -m pgf_mjx.anatomy --method pgf_mappo --checkpoints checkpoints/ft20 --size 20 --guidance   # A* vs straight line
     python -m pgf_mjx.anatomy --method pgf_mappo --checkpoints checkpoints/ft20 --size 20 --evader-range 3   # a what-if
+    python -m pgf_mjx.anatomy --method pid --size 20 --pgf allocator=ring   # a layer switch (dev layouts)
 
 Per episode (until it ends; each figure is read from the state after a step, so the spawn state
 itself is not counted): the first step the target is visible (-1: never), the steps it is visible,
@@ -208,7 +209,8 @@ def run_setup(method_setup: tuple, size: int, episodes: int, layouts: int = 50, 
 
 
 def main(argv=None) -> None:
-    from pgf_mjx import evaluate
+    from pgf_mjx import config, evaluate
+    from pgf_mjx.pgf import make_pgf_config
     from pgf_mjx.layout import FAMILIES
 
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -227,15 +229,20 @@ def main(argv=None) -> None:
                    help="also: how far the A* guidance is from the straight line (methods with A* guidance)")
     p.add_argument("--evader-range", type=float, default=None, metavar="M",
                    help="what-if: the evader perceives pursuers at M m instead of the frozen 4 m (a diagnostic)")
+    p.add_argument("--pgf", action="append", default=[], metavar="KEY=VALUE",
+                   help="a PGF layer switch over the method's own, as evaluate's --switch (e.g. allocator=ring)")
     p.add_argument("--out", default=None, help="a JSON file for the per-episode records and the summary")
     args = p.parse_args(argv)
     policies = evaluate.parse_policies(p, args.policy)
     try:
         check_evader_range(args.evader_range)
         evaluate.check_family(args.family, [args.size], "--size")
-        method_setup = setup(args.method, args.checkpoints, policies)
+        switches, policy = setup(args.method, args.checkpoints, policies)
+        switches = {**switches, **config.pgf_overrides(p, args.pgf)}
+        make_pgf_config(**switches)
     except (ValueError, FileNotFoundError) as e:
         p.error(str(e))
+    method_setup = (switches, policy)
     if args.guidance and method_setup[0].get("guidance", "astar") != "astar":
         p.error(f"--guidance compares A* with the straight line; {args.method} runs guidance "
                 f"{method_setup[0]['guidance']!r}: choose a method with A* guidance "
@@ -246,7 +253,7 @@ def main(argv=None) -> None:
     rows = summary(episodes)
     what_if = "" if args.evader_range is None else f", WHAT-IF evader perception range {args.evader_range:g} m (frozen: 4 m)"
     print(f"{args.method}, {args.size}x{args.size}, {args.episodes} episodes, {args.layout_set} layouts ({args.family}), "
-          f"seed {args.seed}, starts {starts}{what_if}")
+          f"seed {args.seed}, starts {starts}{what_if}" + (f", layer switches {' '.join(args.pgf)}" if args.pgf else ""))
     print("| outcome | episodes | share | median closest distance (m) | median steps within R_fov "
           "| median steps the evader perceives a pursuer | median steps target seen |")
     print("|---|---|---|---|---|---|---|")

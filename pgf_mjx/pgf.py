@@ -61,7 +61,7 @@ from pgf_mjx.grid import cell_of, sq_distance_to_centres
 from pgf_mjx.wrappers import AutoResetWrapper
 
 GUIDANCE = ("astar", "euclidean", "none")
-ALLOCATORS = ("dfa", "greedy")
+ALLOCATORS = ("dfa", "greedy", "ring")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -101,7 +101,14 @@ class PGFConfig:
     assigner: str = "auto"  # frontier.ASSIGNERS: the Hungarian step's method (exact either way; "auto" enumerates for small N, K)
     lock_radius: float = 1.0  # frontier cells this close to a teammate's locked goal are excluded
     frontier_map: str = "map"  # "map": the belief map's frontier; "observed": edge of the FOV-searched region (20x20 PID coverage at 200 steps: 66% vs 63%)
-    allocator: str = "dfa"  # "dfa": Directional Frontier Allocation; "greedy": nearest frontier cell
+    allocator: str = "dfa"  # "dfa": Directional Frontier Allocation; "greedy": nearest frontier cell; "ring": see below
+    # allocator="ring" (project choice, beyond the paper; off by default): herding goals that close one
+    # region from several sides instead of spreading the team. The focus is the candidate cell
+    # nearest the team's centroid; the N goals sit on a circle of `ring_radius` around it, 360/N deg
+    # apart, the first on the team's side, each snapped to the nearest cell no ray found occupied;
+    # every agent (a locked one from its goal, a requester from its position) is matched to one of
+    # them by distance, and the requesters take theirs (`PGFEnv._ring`)
+    ring_radius: float = 3.0  # m
     # informative frontier (project choice, beyond the paper): a candidate frontier cell must have at
     # least this fraction of the cells within `gain_radius` still unobserved-and-not-occupied
     # (0: every frontier cell is a candidate, the paper's DFA). The map's frontier comes from 10 m
@@ -156,6 +163,8 @@ class PGFConfig:
             raise ValueError(f"line_of_sight shortcuts the A* guidance: it needs guidance='astar', got {self.guidance!r}")
         if self.allocator not in ALLOCATORS:
             raise ValueError(f"allocator must be one of {ALLOCATORS}, got {self.allocator!r}")
+        if not self.ring_radius > 0:
+            raise ValueError(f"ring_radius must be > 0 (m), got {self.ring_radius}")
         if self.frontier_map not in ("observed", "map"):
             raise ValueError(f"frontier_map must be 'observed' or 'map', got {self.frontier_map!r}")
         if not self.res > 0:
@@ -640,10 +649,36 @@ class PGFEnv:
                 self.env.cfg.pursuer_v_max, cfg.w_angle, cfg.suppression, cfg.lock_radius,
                 frontier=cand, assigner=cfg.assigner,
             )
+        if cfg.allocator == "ring":
+            return self._ring(bel, cand, xy, requesting, locked_goals, locked)
         # greedy: every requester takes its nearest candidate cell, no coordination
         nearest, any_left = self._nearest(jp.broadcast_to(cand, (xy.shape[0], *self.shape)), xy)
         got = requesting & any_left
         return jp.where(got[:, None], nearest, locked_goals), got
+
+    def _ring(self, bel, cand, xy, requesting, locked_goals, locked):
+        """Herding goals (`allocator="ring"`): one focus for the whole team, the candidate cell nearest
+        the team's centroid, and N goals around it on a circle of `ring_radius`, 360/N deg apart
+        starting on the centroid's side, each moved to the centre of the nearest cell no ray found
+        occupied (inside the arena). Every agent is matched to one goal by an exact assignment on
+        distance, a locked agent from its own goal (so it keeps the place it is heading for) and a
+        requester from its position; requesters get theirs when any candidate exists."""
+        cfg = self.cfg
+        n = xy.shape[0]
+        centroid = jp.mean(xy, axis=0)
+        focus, any_cand = self._nearest(cand[None], centroid[None])
+        focus, any_cand = focus[0], any_cand[0]
+        side = centroid - focus
+        ang = jp.arctan2(side[1], side[0]) + jp.arange(n) * (2 * math.pi / n)
+        ring = focus[None] + cfg.ring_radius * jp.stack([jp.cos(ang), jp.sin(ang)], axis=-1)
+        room = jp.broadcast_to(bel.team != belief.OCCUPIED, (n, *self.shape))
+        ring, _ = self._nearest(room, ring)
+        held = locked & ~requesting
+        origin = jp.where(held[:, None], locked_goals, xy)
+        cost = jp.linalg.norm(origin[:, None] - ring[None], axis=-1)
+        col = frontier.assign(cost, row_active=requesting | held, method=cfg.assigner)
+        got = requesting & (col >= 0) & any_cand
+        return jp.where(got[:, None], ring[jp.clip(col, 0, n - 1)], locked_goals), got
 
     def _nearest(self, cand: Bool[Array, "n h w"], xy: Float[Array, "n 2"]):
         """Per agent, the centre of its nearest `cand` cell, and whether it has any."""

@@ -72,6 +72,12 @@ def test_cli_bad_arguments_are_errors_before_anything_compiles(capsys):
         with pytest.raises(SystemExit):
             anatomy.main(["--method", "pid", "--evader-range", bad])
         assert "perception range in metres, > 0" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        anatomy.main(["--method", "pid", "--pgf", "allocator=nope"])
+    assert "allocator must be one of" in capsys.readouterr().err
+    with pytest.raises(SystemExit):  # checked together with the policy's own switches (guidance=euclidean)
+        anatomy.main(["--method", "euclidean", "--pgf", "line_of_sight=true"])
+    assert "needs guidance='astar'" in capsys.readouterr().err
 
 
 def test_what_if_evader_range_reaches_the_env_on_the_same_starts_and_compiles_apart():

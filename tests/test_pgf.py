@@ -523,6 +523,65 @@ def test_gate_runs_fn_only_where_asked_and_compaction_changes_nothing():
         pgf._gated(jp.array(True), fn, (fb[0][0].astype(jp.int32), fb[1][0]), (x[0], y))
 
 
+def _ring_reference(pe, bel, cand, xy, requesting, locked_goals, locked):
+    """`PGFEnv._ring` by brute force: nearest candidate to the centroid, the circle, the nearest
+    not-occupied cell to each of its points, and the best of all permutations."""
+    import itertools
+
+    n, (h, w), res = xy.shape[0], pe.shape, pe.cfg.res
+    rows, cols = np.meshgrid(np.arange(h), np.arange(w), indexing="ij")  # row = y, column = x
+    cells = (np.stack([cols.ravel(), rows.ravel()], -1) + 0.5) * res
+    centroid = xy.mean(axis=0)
+    flat = cand.reshape(-1)
+    focus = cells[flat][np.argmin(((cells[flat] - centroid) ** 2).sum(-1))]
+    base = np.arctan2(*(centroid - focus)[::-1])
+    ang = base + np.arange(n) * 2 * np.pi / n
+    points = focus + pe.cfg.ring_radius * np.stack([np.cos(ang), np.sin(ang)], -1)
+    room = cells[np.asarray(bel.team).reshape(-1) != belief.OCCUPIED]
+    ring = np.stack([room[np.argmin(((room - q) ** 2).sum(-1))] for q in points])
+    held = locked & ~requesting
+    origin = np.where(held[:, None], locked_goals, xy)
+    best = min(itertools.permutations(range(n)),
+               key=lambda perm: sum(np.linalg.norm(origin[i] - ring[perm[i]]) for i in range(n)))
+    goals = np.where(requesting[:, None], ring[list(best)], locked_goals)
+    return goals, requesting.copy(), ring
+
+
+def test_ring_allocation_surrounds_the_focus_nearest_the_team(rollout):
+    """allocator="ring": the requesters' goals are a brute-force reference's (focus = the candidate
+    nearest the team's centroid, goals 120 deg apart around it, snapped off occupied cells, matched
+    by the best permutation), a locked agent keeps its goal and the place nearest it, and with no
+    candidate nobody gets a goal."""
+    layer = rollout.at(T // 2, 1).layer
+    state = rollout.at(T // 2, 1)
+    bel, age = layer.belief, layer.search_age
+    xy = np.asarray(state.env.pose[:3, :2])
+    pe = PGFEnv(rollout.pgf.env, PGFConfig(allocator="ring", ring_radius=2.5))
+    ring = jax.jit(pe._ring)
+    locked_goals = xy.astype(np.float32)
+    cand = np.asarray(pe._candidates(bel, age, jp.asarray(locked_goals), jp.zeros(3, bool)))
+    assert cand.sum() >= 3
+    places = _ring_reference(pe, bel, cand, xy, np.ones(3, bool), locked_goals, np.zeros(3, bool))[2]
+    # agent 0 holds the place farthest from it: matched from its goal, it keeps that place
+    far = places[np.argmax(np.linalg.norm(places - xy[0], axis=-1))]
+    for requesting, locked in ((np.ones(3, bool), np.zeros(3, bool)), (np.array([False, True, True]), np.array([True, False, False]))):
+        locked_goals = np.asarray(np.where(locked[:, None], far, xy), np.float32)
+        cand = np.asarray(pe._candidates(bel, age, jp.asarray(locked_goals), jp.asarray(locked & ~requesting)))
+        goals, got = ring(bel, jp.asarray(cand), jp.asarray(xy), jp.asarray(requesting), jp.asarray(locked_goals), jp.asarray(locked))
+        want_goals, want_got, _ = _ring_reference(pe, bel, cand, xy, requesting, locked_goals, locked)
+        np.testing.assert_array_equal(np.asarray(got), want_got)
+        np.testing.assert_allclose(np.asarray(goals), want_goals, atol=1e-5)
+        ask = np.flatnonzero(requesting)
+        assert len({tuple(g) for g in np.asarray(goals)[ask]}) == len(ask)  # distinct places
+    np.testing.assert_array_equal(np.asarray(goals)[0], far)  # the locked agent keeps its goal
+    assert not np.any(np.all(np.isclose(np.asarray(goals)[1:], far), axis=-1))  # and nobody else takes it
+    none = ring(bel, jp.zeros_like(jp.asarray(cand)), jp.asarray(xy), jp.ones(3, bool), jp.asarray(locked_goals), jp.zeros(3, bool))
+    assert not np.asarray(none[1]).any()
+    np.testing.assert_array_equal(np.asarray(none[0]), locked_goals)
+    with pytest.raises(ValueError, match="ring_radius"):
+        PGFConfig(allocator="ring", ring_radius=0.0)
+
+
 def test_compacted_allocation_equals_the_whole_batch_allocation(rollout):
     """The allocator behind the gate on the rollout's states (123 envs): with the envs that request
     (a few: gathered) and with every env (more than a quarter: the whole batch), compacted and
