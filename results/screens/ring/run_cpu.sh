@@ -14,3 +14,4 @@ run() {  # name anatomy-args...
 run pid_dfa --method pid
 run pid_ring3 --method pid --pgf allocator=ring --pgf ring_radius=3.0
 run pid_ring2 --method pid --pgf allocator=ring --pgf ring_radius=2.0
+run pid_ring4 --method pid --pgf allocator=ring --pgf ring_radius=4.0
