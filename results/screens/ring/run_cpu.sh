@@ -1,17 +1,19 @@
 #!/usr/bin/env bash
 # Screen of the herding allocator (`allocator="ring"`: the team's goals on a circle around one focus, closing a
-# region from several sides) with PID (Rule) on the 200 dev starts of 20x20 (seed 11), against the default
-# Directional Frontier Allocation on the same starts. The rule, declared before it ran: a setting is a lead
+# region from several sides) with PID (Rule) on the 200 dev starts of 20x20 of seed 11, then seed 12, against the
+# default Directional Frontier Allocation on the same starts. The rule, declared before it ran: a setting is a lead
 # only at paired p < 0.05 against dfa. Run from the repository root on the 2-core CPU (one process at a time,
-# ~5 min a run), then `python results/screens/ring/summarize.py`.
+# ~3 min a run), then `python results/screens/ring/summarize.py`.
 set -euo pipefail
 D=results/screens/ring
-run() {  # name anatomy-args...
-  local name=$1; shift
-  python -m pgf_mjx.anatomy "$@" --size 20 --episodes 200 --layout-set dev --seed 11 \
-    --out $D/${name}_20_dev_s11_e200.json > $D/${name}.txt 2>&1
+run() {  # name seed anatomy-args...
+  local name=$1 seed=$2; shift 2
+  python -m pgf_mjx.anatomy "$@" --size 20 --episodes 200 --layout-set dev --seed $seed \
+    --out $D/${name}_20_dev_s${seed}_e200.json > $D/${name}_s$seed.txt 2>&1
 }
-run pid_dfa --method pid
-run pid_ring3 --method pid --pgf allocator=ring --pgf ring_radius=3.0
-run pid_ring2 --method pid --pgf allocator=ring --pgf ring_radius=2.0
-run pid_ring4 --method pid --pgf allocator=ring --pgf ring_radius=4.0
+for seed in ${SEEDS:-11 12}; do
+  run pid_dfa $seed --method pid
+  run pid_ring3 $seed --method pid --pgf allocator=ring --pgf ring_radius=3.0
+  run pid_ring2 $seed --method pid --pgf allocator=ring --pgf ring_radius=2.0
+  run pid_ring4 $seed --method pid --pgf allocator=ring --pgf ring_radius=4.0
+done
