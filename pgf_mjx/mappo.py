@@ -198,9 +198,10 @@ class TrainConfig:
 PGF_SWITCHES = ("guidance", "allocator", "suppression", "map_odds_hit", "line_of_sight")
 """TrainConfig fields passed to the PGF layer: a policy runs on the layer it was trained with."""
 
-MAP_SWITCHES = ("map_odds_hit", "line_of_sight")
+MAP_SWITCHES = ("map_odds_hit", "line_of_sight", "allocator")
 """PGF_SWITCHES that an `init_policy` may have been trained with differently (a fine-tune onto
-log-odds maps, or onto line-of-sight guidance); the others define the method and must match."""
+log-odds maps, onto line-of-sight guidance, or onto another allocator's sub-goals: the policy's
+inputs are the same slots); the others define the method and must match."""
 
 PRESETS: dict[str, dict[str, Any]] = {
     # the full GPU run (one H100/H200): 4096 arenas x 3 pursuers, 32-step unrolls

@@ -279,6 +279,9 @@ def test_init_policy_must_fit_the_method():
     assert cfg.pgf_switches["line_of_sight"] is True and policy.pgf_switches["line_of_sight"] is False
     trainer = mappo.Trainer(cfg)
     assert trainer.env.cfg.line_of_sight and trainer.start is not None
+    # and the allocator whose sub-goals it follows
+    cfg = mappo.make_train_config("table1", {"allocator": "ring"}, method="pgf_mappo", init_policy=committed)
+    assert mappo.Trainer(cfg).env.cfg.allocator == "ring" and policy.pgf_switches["allocator"] == "dfa"
 
 
 def _rows(run_dir):
