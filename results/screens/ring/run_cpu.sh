@@ -21,3 +21,8 @@ for seed in 13 14; do  # added after seeds 11 and 12, for the radius of 3 m alon
   run pid_dfa $seed --method pid
   run pid_ring3 $seed --method pid --pgf allocator=ring --pgf ring_radius=3.0
 done
+# coverage of 20x20 (evader ignored) with each allocator: 64 episodes on 16 dev layouts, the README's coverage command
+for a in dfa ring; do
+  python -m pgf_mjx.rule_eval --sizes --coverage-sizes 20 --coverage-episodes 64 --coverage-layouts 16 --layout-set dev \
+    --coverage-methods pgf --pgf allocator=$a --out $D/coverage_$a > $D/coverage_$a.txt 2>&1
+done
