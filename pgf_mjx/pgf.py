@@ -102,7 +102,8 @@ class PGFConfig:
     lock_radius: float = 1.0  # frontier cells this close to a teammate's locked goal are excluded
     frontier_map: str = "map"  # "map": the belief map's frontier; "observed": edge of the FOV-searched region (20x20 PID coverage at 200 steps: 66% vs 63%)
     allocator: str = "dfa"  # "dfa": Directional Frontier Allocation; "greedy": nearest frontier cell; "ring": see below
-    # allocator="ring" (project choice, beyond the paper; off by default): herding goals that close one
+    # allocator="ring" (beyond the paper; off by default, tried and not kept: lower than dfa on the GPU's
+    # 1000 dev episodes of 20x20 for PID and both chunk-2 policies, README): herding goals that close one
     # region from several sides instead of spreading the team. The focus is the candidate cell
     # nearest the team's centroid; the N goals sit on a circle of `ring_radius` around it, 360/N deg
     # apart, the first on the team's side, each snapped to the nearest cell no ray found occupied;
