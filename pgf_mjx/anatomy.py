@@ -242,12 +242,11 @@ def main(argv=None) -> None:
         make_pgf_config(**switches)
     except (ValueError, FileNotFoundError) as e:
         p.error(str(e))
-    method_setup = (switches, policy)
-    if args.guidance and method_setup[0].get("guidance", "astar") != "astar":
+    if args.guidance and switches.get("guidance", "astar") != "astar":
         p.error(f"--guidance compares A* with the straight line; {args.method} runs guidance "
-                f"{method_setup[0]['guidance']!r}: choose a method with A* guidance "
+                f"{switches['guidance']!r}: choose a method with A* guidance "
                 f"({', '.join(astar_methods(args.checkpoints))})")
-    episodes, starts, guide = run_setup(method_setup, args.size, args.episodes, args.layouts, args.steps, args.seed,
+    episodes, starts, guide = run_setup((switches, policy), args.size, args.episodes, args.layouts, args.steps, args.seed,
                                         args.layout_set, guidance=args.guidance, family=args.family,
                                         evader_range=args.evader_range)
     rows = summary(episodes)

@@ -552,9 +552,8 @@ def test_ring_allocation_surrounds_the_focus_nearest_the_team(rollout):
     nearest the team's centroid, goals 120 deg apart around it, snapped off occupied cells, matched
     by the best permutation), a locked agent keeps its goal and the place nearest it, and with no
     candidate nobody gets a goal."""
-    layer = rollout.at(T // 2, 1).layer
     state = rollout.at(T // 2, 1)
-    bel, age = layer.belief, layer.search_age
+    bel, age = state.layer.belief, state.layer.search_age
     xy = np.asarray(state.env.pose[:3, :2])
     pe = PGFEnv(rollout.pgf.env, PGFConfig(allocator="ring", ring_radius=2.5))
     ring = jax.jit(pe._ring)

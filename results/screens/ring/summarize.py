@@ -72,8 +72,7 @@ def gpu_lines() -> list[str]:
         if ref["starts"] != row["starts"]:
             raise ValueError(f"{f}/{m} ran other starts than {rf}/{rm}")
         p = pair_counts(a, b)
-        radius = dict(row["switches"]).get("ring_radius") if isinstance(row["switches"], (dict, list)) else None
-        label = f"{m} ({f})" if radius is None else f"{m}, ring_radius {radius}"
+        label = f"{m}, ring_radius {row['switches']['ring_radius']}"
         out.append(f"| {rm} | {100 * ref['sr']:.1f}% | {label} | {100 * row['sr']:.1f}% | "
                    f"{p['both']} / {p['only_reference']} / {p['only_method']}, p = {p['mcnemar_p']:.2g} | {row['device']} |")
     return out
@@ -101,12 +100,12 @@ def main() -> None:
                 else:
                     p = pair_counts(captured(ref), captured(d))
                     pair = f"{p['both']} / {p['only_reference']} / {p['only_method']}, p = {p['mcnemar_p']:.2g}"
-                    acc = pooled.setdefault(stem, [0, 0, 0, 0])
-                    for i, k in enumerate(("episodes", "only_reference", "only_method", "both")):
+                    acc = pooled.setdefault(stem, [0, 0, 0])
+                    for i, k in enumerate(("episodes", "only_reference", "only_method")):
                         acc[i] += p[k]
                 out.append(f"| {what} | {seed} | {split(d)} | {pair} | `{d['starts']}` |")
     out += ["", "| pooled over the seeds each ran | episodes | reference only / this only | p |", "|---|---|---|---|"]
-    for stem, (n, a, b, both) in pooled.items():
+    for stem, (n, a, b) in pooled.items():
         out.append(f"| {stem} | {n} | {a} / {b} | {mcnemar_p(a, b):.2g} |")
     out += gpu_lines()
     (HERE / "summary.md").write_text("\n".join(out) + "\n")
