@@ -209,6 +209,9 @@ def run_setup(method_setup: tuple, size: int, episodes: int, layouts: int = 50, 
 
 
 def main(argv=None) -> None:
+    from pgf_mjx import xla_flags
+
+    xla_flags.set_defaults()  # first: JAX reads XLA_FLAGS once, when a check below may already start it
     from pgf_mjx import config, evaluate
     from pgf_mjx.pgf import make_pgf_config
     from pgf_mjx.layout import FAMILIES

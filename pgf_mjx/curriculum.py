@@ -9,6 +9,7 @@ when the curriculum advances.
 from __future__ import annotations
 
 import jax.numpy as jp
+import numpy as np
 from flax import struct
 from jaxtyping import Array, Float
 
@@ -37,10 +38,10 @@ class Stage:
         return EnvParams(r_fov=self.r_fov, evader_v_max=self.evader_v_max)
 
 
-_TABLE = jp.asarray(STAGES, dtype=jp.float32)
+_TABLE = np.asarray(STAGES, dtype=np.float32)  # numpy: importing the module starts no JAX backend (xla_flags)
 
 
 def stage(index) -> Stage:
     """Stage `index` (0-based, may be traced; clipped to the table)."""
-    row = _TABLE[jp.clip(jp.asarray(index), 0, N_STAGES - 1)]
+    row = jp.asarray(_TABLE)[jp.clip(jp.asarray(index), 0, N_STAGES - 1)]
     return Stage(*(row[i] for i in range(row.shape[0])))

@@ -577,6 +577,7 @@ def write_paired(folder: Path, reference: str) -> list[dict]:
 
 
 def main(argv=None) -> None:
+    xla_flags.set_defaults()  # first: JAX reads XLA_FLAGS once, when a check below may already start it
     from pgf_mjx.layout import FAMILIES
 
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -640,7 +641,6 @@ def main(argv=None) -> None:
         check_family(args.family, args.sizes)
     except ValueError as e:
         p.error(str(e))
-    xla_flags.set_defaults()  # before JAX starts
     from pgf_mjx.rule_eval import device_meta
 
     meta = {**device_meta(), "args": vars(args)}

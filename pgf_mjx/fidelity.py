@@ -33,7 +33,7 @@ import jax.numpy as jp
 import mujoco
 import numpy as np
 
-from pgf_mjx import evaluate, rule_eval
+from pgf_mjx import evaluate, rule_eval, xla_flags
 from pgf_mjx.env import PursuitEnv, State
 from pgf_mjx.layout import FAMILIES
 
@@ -153,6 +153,7 @@ def markdown(result: dict) -> str:
 
 
 def main(argv: list[str] | None = None) -> None:
+    xla_flags.set_defaults()  # first: JAX reads XLA_FLAGS once, before the first array below
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--size", type=int, default=20, choices=(10, 15, 20))
     ap.add_argument("--envs", type=int, default=16, help="episodes rolled out at once")

@@ -171,6 +171,7 @@ def coverage_config(method: str) -> dict:
 
 
 def main(argv=None) -> None:
+    xla_flags.set_defaults()  # first: JAX reads XLA_FLAGS once, when a check below may already start it
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--sizes", type=int, nargs="*", default=[10, 15, 20], choices=[10, 15, 20])
     p.add_argument("--episodes", type=int, default=200)
@@ -189,7 +190,6 @@ def main(argv=None) -> None:
     from pgf_mjx.config import pgf_overrides
 
     args.pgf = pgf_overrides(p, args.pgf)
-    xla_flags.set_defaults()  # before JAX starts
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     meta = {**device_meta(), "host": platform.node(), "args": vars(args)}

@@ -234,6 +234,7 @@ def _is_float(text: str) -> bool:
 
 
 def main(argv=None) -> None:
+    xla_flags.set_defaults()  # first: JAX reads XLA_FLAGS once, when a check below may already start it
     from pgf_mjx import evaluate, rule_eval
     from pgf_mjx.layout import FAMILIES
 
@@ -270,7 +271,6 @@ def main(argv=None) -> None:
         setup = evaluate.method_setup(method, args.checkpoints, policies)
     except (ValueError, FileNotFoundError) as e:
         p.error(str(e))
-    xla_flags.set_defaults()  # before JAX starts
     meta = rule_eval.device_meta()
     device = meta["device"]
     t0 = time.perf_counter()

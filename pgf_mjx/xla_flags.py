@@ -22,6 +22,8 @@ evaluation's kernels.
 from __future__ import annotations
 
 import os
+import sys
+import warnings
 from collections.abc import MutableMapping
 
 DEFAULTS = {
@@ -32,11 +34,26 @@ DEFAULTS = {
 
 def set_defaults(environ: MutableMapping[str, str] = os.environ, *, autotune: bool = False) -> str:
     """Add each of `DEFAULTS` that `environ["XLA_FLAGS"]` does not name (with `autotune`, all but the autotune
-    level, so XLA's own applies); returns the flags now in force."""
+    level, so XLA's own applies); returns the flags now set. XLA reads `XLA_FLAGS` once, when JAX starts its first
+    backend (at the first array): a flag added to `os.environ` after that has no effect in this process, and this
+    warns (RuntimeWarning) instead of letting it pass silently."""
     flags = environ.get("XLA_FLAGS", "").split()
     named = {f.split("=", 1)[0] for f in flags}
     if autotune:
         named.add("--xla_gpu_autotune_level")
-    flags += [f"{k}={v}" for k, v in DEFAULTS.items() if k not in named]
-    environ["XLA_FLAGS"] = " ".join(flags)
+    added = [f"{k}={v}" for k, v in DEFAULTS.items() if k not in named]
+    if added and environ is os.environ and backend_started():
+        warnings.warn(f"JAX's backend has already started, so {' '.join(added)} will not take effect in this "
+                      "process: call pgf_mjx.xla_flags.set_defaults() before anything creates a JAX array",
+                      RuntimeWarning, stacklevel=2)
+    environ["XLA_FLAGS"] = " ".join(flags + added)
     return environ["XLA_FLAGS"]
+
+
+def backend_started() -> bool:
+    """Whether JAX has started a backend in this process (after which XLA_FLAGS is not read again)."""
+    if "jax" not in sys.modules:
+        return False
+    from jax._src import xla_bridge
+
+    return xla_bridge.backends_are_initialized()

@@ -9,10 +9,12 @@ import tempfile
 
 # The suite is compile-bound: LLVM optimisation level 0 compiles faster than it runs slower
 # (test_evader.py 62 s -> 54 s on the 2-core CPU).
-os.environ["XLA_FLAGS"] = (
-    os.environ.get("XLA_FLAGS", "")
-    + " --xla_cpu_enable_concurrency_optimized_scheduler=false --xla_backend_optimization_level=0"
-).strip()
+os.environ["XLA_FLAGS"] = (os.environ.get("XLA_FLAGS", "") + " --xla_backend_optimization_level=0").strip()
+# and the flags every command line sets (pgf_mjx/xla_flags.py, which imports no JAX), so a test that calls a
+# command's main adds none after JAX has started
+from pgf_mjx import xla_flags  # noqa: E402
+
+xla_flags.set_defaults()
 # Compiled executables go to JAX's persistent cache, shared by the two xdist workers (files that
 # compile the same program compile it once: from an empty cache 509 s -> 420 s for the suite, back
 # to back on the 2-core CPU) and by later runs. JAX keys an entry on the program, the XLA flags

@@ -54,7 +54,9 @@ def test_deterministic_sets_the_evaluations_kernels_before_training(monkeypatch,
     spec.loader.exec_module(trainer)
     for extra, level0 in (([], False), (["--deterministic"], True)):
         monkeypatch.setenv("XLA_FLAGS", "")
-        with pytest.raises(SystemExit):  # the flags are set, then the unknown preset stops it before training
+        # the flags are set, then the unknown preset stops it before training; this process's JAX has started, so
+        # setting them warns (tests/test_xla_flags.py checks a fresh interpreter)
+        with pytest.raises(SystemExit), pytest.warns(RuntimeWarning, match="will not take effect"):
             trainer.main([*extra, "--preset", "no_such_preset"])
         assert "unknown preset 'no_such_preset'" in capsys.readouterr().err
         flags = os.environ["XLA_FLAGS"].split()

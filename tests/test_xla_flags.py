@@ -26,3 +26,87 @@ def test_the_trainers_call_leaves_the_autotune_level_to_xla():
     assert xla_flags.set_defaults(env, autotune=True).split() == ["--xla_dump_to=/tmp/d", SCHEDULER]
     env = {"XLA_FLAGS": "--xla_gpu_autotune_level=0"}  # a caller's level still wins
     assert xla_flags.set_defaults(env, autotune=True).split() == ["--xla_gpu_autotune_level=0", SCHEDULER]
+
+
+# -- every command line sets its flags before JAX's backend starts ------------------------------------------------
+# JAX reads XLA_FLAGS once, when its first backend starts; a flag set after that is silently ignored. Each command
+# below runs in a fresh interpreter whose first backend start prints the XLA_FLAGS of that moment and exits, so
+# nothing compiles. Each command's arguments reach past the checks that touch JAX (layer switches, policies).
+
+import json  # noqa: E402
+import os  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import pytest  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+_FIRST_BACKEND = """
+import json, os, runpy, sys
+os.environ.pop("XLA_FLAGS", None)
+from jax._src import xla_bridge
+def first_backend(*args, **kwargs):
+    print("FLAGS " + json.dumps(os.environ.get("XLA_FLAGS", "")), flush=True)
+    os._exit(0)
+xla_bridge.backends = first_backend
+target, argv = sys.argv[1], sys.argv[2:]
+sys.argv = [target] + argv
+if target.endswith(".py"):
+    runpy.run_path(target, run_name="__main__")
+else:
+    runpy.run_module(target, run_name="__main__", alter_sys=True)
+print("NO BACKEND", flush=True)
+"""
+COMMANDS = [  # (command, arguments, keeps XLA's GPU autotuning)
+    ("pgf_mjx.evaluate", ["--methods", "pid", "pgf_mappo", "--sizes", "10", "--episodes", "1",
+                          "--switch", "pid:allocator=ring", "--out", "{tmp}/eval"], False),
+    ("pgf_mjx.rule_eval", ["--sizes", "10", "--episodes", "1", "--pgf", "allocator=ring", "--out", "{tmp}"], False),
+    ("pgf_mjx.anatomy", ["--method", "pgf_mappo", "--size", "10", "--episodes", "1", "--pgf", "allocator=ring",
+                         "--out", "{tmp}/a.json"], False),
+    ("pgf_mjx.sensitivity", ["--method", "pgf_mappo", "--size", "10", "--episodes", "1", "--out", "{tmp}"], False),
+    ("pgf_mjx.fidelity", ["--size", "10", "--envs", "1", "--steps", "1", "--out", "{tmp}/f.json"], False),
+    ("pgf_mjx.demo", ["--arena", "10", "--episodes", "1"], False),
+    ("render/figures.py", ["--size", "10", "--steps", "1", "--out-dir", "{tmp}"], False),
+    ("render/export_video.py", ["--size", "10", "--steps", "1", "--out", "{tmp}/v.mp4"], False),
+    ("pgf_mjx.bench", ["--arenas", "10", "--batch", "2", "--steps", "1", "--pgf", "allocator=ring"], True),
+    ("pgf_mjx.breakdown", ["--arena", "10", "--batch", "2", "--pgf", "allocator=ring"], True),
+    ("pgf_mjx.compute_time", ["--methods", "pid", "pgf_mappo", "--sizes", "10", "--steps", "1", "--out", "{tmp}"], True),
+    ("train/mjx_train.py", ["--preset", "smoke", "allocator=ring", "--run-dir", "{tmp}/run"], True),
+]
+
+
+@pytest.mark.parametrize("command,args,autotune", COMMANDS, ids=[c[0] for c in COMMANDS])
+def test_every_command_line_sets_its_flags_before_jax_starts(command, args, autotune, tmp_path):
+    argv = [a.format(tmp=tmp_path) for a in args]
+    env = {k: v for k, v in os.environ.items() if k != "XLA_FLAGS"}
+    run = subprocess.run([sys.executable, "-c", _FIRST_BACKEND, command, *argv], cwd=ROOT, env=env,
+                         capture_output=True, text=True, timeout=300)
+    lines = [ln for ln in run.stdout.splitlines() if ln.startswith("FLAGS ")]
+    assert lines, f"{command} never started a JAX backend (rc {run.returncode}): {run.stdout[-500:]} {run.stderr[-1500:]}"
+    flags = json.loads(lines[0].removeprefix("FLAGS ")).split()
+    assert SCHEDULER in flags, f"{command} started JAX before setting its XLA flags (had {flags})"
+    assert ("--xla_gpu_autotune_level=0" in flags) != autotune, flags
+
+
+def test_importing_any_module_starts_no_jax_backend():
+    """So a caller (or a command line) can still set XLA_FLAGS after its imports: no module creates an array when
+    it is imported."""
+    code = ("import importlib, pkgutil, pgf_mjx\n"
+            "for m in pkgutil.iter_modules(pgf_mjx.__path__): importlib.import_module('pgf_mjx.' + m.name)\n"
+            "from jax._src import xla_bridge\n"
+            "print('STARTED', xla_bridge.backends_are_initialized())\n")
+    run = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert "STARTED False" in run.stdout, f"{run.stdout[-300:]} {run.stderr[-1500:]}"
+
+
+def test_a_flag_set_after_jax_started_is_a_warning_not_a_silent_no_op(monkeypatch):
+    import jax.numpy as jp
+
+    jp.zeros(1)  # this process's backend is running
+    assert xla_flags.backend_started()
+    monkeypatch.setenv("XLA_FLAGS", SCHEDULER)
+    with pytest.warns(RuntimeWarning, match="--xla_gpu_autotune_level=0 will not take effect"):
+        xla_flags.set_defaults()
+    xla_flags.set_defaults()  # nothing left to add: no warning (pytest's default filters would show one)
+    assert xla_flags.set_defaults({}) == xla_flags.set_defaults({})  # another mapping than os.environ: no warning
