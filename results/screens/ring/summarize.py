@@ -13,6 +13,7 @@ import json
 from pathlib import Path
 
 from pgf_mjx.evaluate import mcnemar_p, pair_counts
+from pgf_mjx.pgf import PGFConfig
 
 HERE = Path(__file__).resolve().parent
 SEEDS = (11, 12, 13, 14)
@@ -49,6 +50,7 @@ GPU_PAIRS = [  # (reference folder, method), (folder, method): 1000 dev episodes
     (("dev_los", "los_c2"), ("dev_ring4", "los_c2_ring4")),
     (("dev_euclid", "euclid_c2"), ("dev_euclid", "euclid_c2_ring3")),
     (("dev_euclid", "euclid_c2"), ("dev_ring4", "euclid_c2_ring4")),
+    (("dev_ring_ft", "los_c2"), ("dev_ring_ft", "ring_ft")),  # `gpu_ring_ft.sh`: trained on ring goals
 ]
 
 
@@ -64,7 +66,7 @@ def gpu_run(folder: str, method: str) -> tuple[dict, list[bool]]:
 def gpu_lines() -> list[str]:
     if not GPU.exists():
         return []
-    out = ["", "## GPU: 1000 dev episodes of 20x20 without autotuning (`gpu_ring.sh`, one call)", "",
+    out = ["", "## GPU: 1000 dev episodes of 20x20 without autotuning (`gpu_ring.sh`; the last row `gpu_ring_ft.sh`)", "",
            "| reference | SR | with ring | SR | both / reference only / ring only, p | card |", "|---|---|---|---|---|---|"]
     for (rf, rm), (f, m) in GPU_PAIRS:
         ref, a = gpu_run(rf, rm)
@@ -72,7 +74,8 @@ def gpu_lines() -> list[str]:
         if ref["starts"] != row["starts"]:
             raise ValueError(f"{f}/{m} ran other starts than {rf}/{rm}")
         p = pair_counts(a, b)
-        label = f"{m}, ring_radius {row['switches']['ring_radius']}"
+        radius = row["switches"].get("ring_radius", PGFConfig().ring_radius)  # ring_ft: trained at the default
+        label = f"{m}, ring_radius {radius}" + (" (trained on ring goals)" if m == "ring_ft" else " at evaluation")
         out.append(f"| {rm} | {100 * ref['sr']:.1f}% | {label} | {100 * row['sr']:.1f}% | "
                    f"{p['both']} / {p['only_reference']} / {p['only_method']}, p = {p['mcnemar_p']:.2g} | {row['device']} |")
     return out
