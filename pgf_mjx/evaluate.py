@@ -329,6 +329,26 @@ def method_setup(name: str, checkpoints: str, policies: dict[str, str]):
     return {**policy.pgf_switches, **dict(m.switches)}, policy
 
 
+def setup_methods(methods: list[str], checkpoints: str, policies: dict[str, str],
+                  switches: dict[str, dict]) -> dict[str, tuple[dict, object]]:
+    """{method: (PGF switches, policy or None)}: each method's own switches with `switches` set over them, the
+    merge checked by `pgf.make_pgf_config` before anything compiles. A ValueError names the method and its merged
+    switches (e.g. guidance="euclidean" over a policy trained with line_of_sight); a FileNotFoundError names a
+    missing policy."""
+    from pgf_mjx.pgf import make_pgf_config
+
+    setups = {}
+    for m in methods:
+        own, policy = method_setup(m, checkpoints, policies)
+        merged = {**own, **switches.get(m, {})}
+        try:
+            make_pgf_config(**merged)
+        except (TypeError, ValueError) as e:
+            raise ValueError(f"{m} runs the switches {merged} (its own, then --switch): {e}") from None
+        setups[m] = (merged, policy)
+    return setups
+
+
 def evaluate(methods: list[str], sizes: list[int], episodes: int, layouts: int = 50, steps: int = 512,
              seed: int = 0, checkpoints: str = "checkpoints", policies: dict[str, str] | None = None,
              on_row=None, layout_set: str = "eval", switches: dict[str, dict] | None = None,
@@ -344,10 +364,7 @@ def evaluate(methods: list[str], sizes: list[int], episodes: int, layouts: int =
     methods = resolve(methods, policies)
     check_switches(switches, methods)
     check_family(family, sizes)
-    setups = {}
-    for m in methods:
-        own, policy = method_setup(m, checkpoints, policies)
-        setups[m] = ({**own, **switches.get(m, {})}, policy)
+    setups = setup_methods(methods, checkpoints, policies, switches)
     rows, records = [], []
     paper = PAPER if family == "dense" else {}  # the paper's maps are dense; another family has no reference
     for size in sizes:
@@ -639,7 +656,8 @@ def main(argv=None) -> None:
         methods = resolve(args.methods, policies)
         check_switches(switches, methods)
         check_family(args.family, args.sizes)
-    except ValueError as e:
+        setup_methods(methods, args.checkpoints, policies, switches)  # every policy there, every merge valid
+    except (ValueError, FileNotFoundError) as e:
         p.error(str(e))
     from pgf_mjx.rule_eval import device_meta
 

@@ -56,4 +56,5 @@ def backend_started() -> bool:
         return False
     from jax._src import xla_bridge
 
-    return xla_bridge.backends_are_initialized()
+    # a JAX without this private helper must not stop every command line (tests/test_xla_flags.py would fail)
+    return getattr(xla_bridge, "backends_are_initialized", lambda: False)()

@@ -135,6 +135,10 @@ def test_switches_are_set_over_a_methods_own(monkeypatch):
     (["--switch", "pgf_mappo:no_such_key=1", "--out", "x"], "--switch pgf_mappo: "),
     (["--switch", "pgf_mappo:guidance=euclidean"], "give --out"),
     (["--methods", "pid", "--switch", "pgf_mappo:guidance=euclidean", "--out", "x"], "not among the methods pid"),
+    # a switch valid alone, invalid over the policy's own (line_of_sight needs A* guidance): refused before any run
+    (["--methods", "los", "--policy", f"los={ROOT / 'checkpoints/chunk2/los/pgf_mappo'}",
+      "--switch", "los:guidance=euclidean", "--out", "x"], "los runs the switches"),
+    (["--methods", "x", "--policy", "x=no/such/policy", "--out", "x"], "no policy in no/such/policy"),
 ])
 def test_bad_switch_is_a_clear_error(argv, says, monkeypatch, capsys):
     monkeypatch.setattr(evaluate, "evaluate", lambda *a, **k: pytest.fail("evaluated despite a bad --switch"))
