@@ -1,5 +1,13 @@
 """The XLA flags the command lines set before JAX starts (pgf_mjx/xla_flags.py)."""
 
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
 from pgf_mjx import xla_flags
 
 SCHEDULER = "--xla_cpu_enable_concurrency_optimized_scheduler=false"
@@ -32,14 +40,6 @@ def test_the_trainers_call_leaves_the_autotune_level_to_xla():
 # JAX reads XLA_FLAGS once, when its first backend starts; a flag set after that is silently ignored. Each command
 # below runs in a fresh interpreter whose first backend start prints the XLA_FLAGS of that moment and exits, so
 # nothing compiles. Each command's arguments reach past the checks that touch JAX (layer switches, policies).
-
-import json  # noqa: E402
-import os  # noqa: E402
-import subprocess  # noqa: E402
-import sys  # noqa: E402
-from pathlib import Path  # noqa: E402
-
-import pytest  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 _FIRST_BACKEND = """
