@@ -144,15 +144,17 @@ def summary(episodes: list[dict]) -> list[dict]:
     return rows
 
 
-def setup(method: str, checkpoints: str = "checkpoints", policies: dict[str, str] | None = None):
+def setup(method: str, checkpoints: str = "checkpoints", policies: dict[str, str] | None = None,
+          switches: dict | None = None):
     """(PGF switches, policy or None) of one method (a name of `evaluate.METHODS`, or of
-    `policies`); an unknown name, "all" or a missing checkpoint is a ValueError / FileNotFoundError."""
+    `policies`), with `switches` set over its own and the merge checked (`evaluate.setup_methods`); an
+    unknown name, "all", a missing checkpoint or a merge the layer refuses is a ValueError / FileNotFoundError."""
     from pgf_mjx import evaluate
 
     names = evaluate.resolve([method], policies or {})
     if len(names) != 1:
         raise ValueError(f"anatomy runs one method at a time, got {method!r}")
-    return evaluate.method_setup(names[0], checkpoints, policies or {})
+    return evaluate.setup_methods(names, checkpoints, policies or {}, {names[0]: switches or {}})[names[0]]
 
 
 def astar_methods(checkpoints: str = "checkpoints") -> list[str]:
@@ -213,7 +215,6 @@ def main(argv=None) -> None:
 
     xla_flags.set_defaults()  # first: JAX reads XLA_FLAGS once, when a check below may already start it
     from pgf_mjx import config, evaluate
-    from pgf_mjx.pgf import make_pgf_config
     from pgf_mjx.layout import FAMILIES
 
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -240,9 +241,7 @@ def main(argv=None) -> None:
     try:
         check_evader_range(args.evader_range)
         evaluate.check_family(args.family, [args.size], "--size")
-        switches, policy = setup(args.method, args.checkpoints, policies)
-        switches = {**switches, **config.pgf_overrides(p, args.pgf)}
-        make_pgf_config(**switches)
+        switches, policy = setup(args.method, args.checkpoints, policies, config.pgf_overrides(p, args.pgf))
     except (ValueError, FileNotFoundError) as e:
         p.error(str(e))
     if args.guidance and switches.get("guidance", "astar") != "astar":

@@ -344,7 +344,7 @@ def setup_methods(methods: list[str], checkpoints: str, policies: dict[str, str]
         try:
             make_pgf_config(**merged)
         except (TypeError, ValueError) as e:
-            raise ValueError(f"{m} runs the switches {merged} (its own, then --switch): {e}") from None
+            raise ValueError(f"{m} runs the switches {merged} (its own, then the command's): {e}") from None
         setups[m] = (merged, policy)
     return setups
 
