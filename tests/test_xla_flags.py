@@ -42,21 +42,40 @@ def test_the_trainers_call_leaves_the_autotune_level_to_xla():
 # nothing compiles. Each command's arguments reach past the checks that touch JAX (layer switches, policies).
 
 ROOT = Path(__file__).resolve().parent.parent
-_FIRST_BACKEND = """
-import json, os, runpy, sys
+# One interpreter imports JAX, MuJoCo and every module of the package once (importing starts no backend: the test
+# below), then forks a child per command; each child drops XLA_FLAGS, runs its command as __main__ and reports the
+# flags of its first backend start. (A fresh interpreter per command gave the same results, in 3-4 s each.)
+_FORK_SERVER = """
+import importlib, json, os, pkgutil, runpy, signal, sys
 os.environ.pop("XLA_FLAGS", None)
+import jax, mujoco, pgf_mjx
+from mujoco import mjx
+for m in pkgutil.iter_modules(pgf_mjx.__path__):
+    importlib.import_module("pgf_mjx." + m.name)
 from jax._src import xla_bridge
+assert not xla_bridge.backends_are_initialized()
 def first_backend(*args, **kwargs):
     print("FLAGS " + json.dumps(os.environ.get("XLA_FLAGS", "")), flush=True)
     os._exit(0)
 xla_bridge.backends = first_backend
-target, argv = sys.argv[1], sys.argv[2:]
-sys.argv = [target] + argv
-if target.endswith(".py"):
-    runpy.run_path(target, run_name="__main__")
-else:
-    runpy.run_module(target, run_name="__main__", alter_sys=True)
-print("NO BACKEND", flush=True)
+for i, (target, argv, log) in enumerate(json.loads(sys.argv[1])):
+    pid = os.fork()
+    if pid == 0:
+        signal.alarm(120)  # a command that neither starts JAX nor returns dies instead of hanging the test
+        fd = os.open(log, os.O_WRONLY | os.O_CREAT | os.O_TRUNC)
+        os.dup2(fd, 1)
+        os.dup2(fd, 2)
+        try:
+            sys.argv = [target] + argv
+            if target.endswith(".py"):
+                runpy.run_path(target, run_name="__main__")
+            else:
+                runpy.run_module(target, run_name="__main__", alter_sys=True)
+            print("NO BACKEND", flush=True)
+        except BaseException as e:
+            print("RAISED " + repr(e), flush=True)
+        os._exit(0)
+    os.waitpid(pid, 0)
 """
 COMMANDS = [  # (command, arguments, keeps XLA's GPU autotuning)
     ("pgf_mjx.evaluate", ["--methods", "pid", "pgf_mappo", "--sizes", "10", "--episodes", "1",
@@ -76,14 +95,26 @@ COMMANDS = [  # (command, arguments, keeps XLA's GPU autotuning)
 ]
 
 
-@pytest.mark.parametrize("command,args,autotune", COMMANDS, ids=[c[0] for c in COMMANDS])
-def test_every_command_line_sets_its_flags_before_jax_starts(command, args, autotune, tmp_path):
-    argv = [a.format(tmp=tmp_path) for a in args]
+@pytest.fixture(scope="module")
+def first_backend_logs(tmp_path_factory) -> dict[str, str]:
+    """Per command, what its child printed: the FLAGS line of its first backend start, or why there was none."""
+    root = tmp_path_factory.mktemp("flags")
+    jobs = []
+    for i, (command, args, _) in enumerate(COMMANDS):
+        (root / str(i)).mkdir()
+        jobs.append((command, [a.format(tmp=root / str(i)) for a in args], str(root / f"{i}.log")))
     env = {k: v for k, v in os.environ.items() if k != "XLA_FLAGS"}
-    run = subprocess.run([sys.executable, "-c", _FIRST_BACKEND, command, *argv], cwd=ROOT, env=env,
-                         capture_output=True, text=True, timeout=300)
-    lines = [ln for ln in run.stdout.splitlines() if ln.startswith("FLAGS ")]
-    assert lines, f"{command} never started a JAX backend (rc {run.returncode}): {run.stdout[-500:]} {run.stderr[-1500:]}"
+    run = subprocess.run([sys.executable, "-c", _FORK_SERVER, json.dumps(jobs)], cwd=ROOT, env=env,
+                         capture_output=True, text=True, timeout=600)
+    assert run.returncode == 0, f"{run.stdout[-500:]} {run.stderr[-1500:]}"
+    return {job[0]: Path(job[2]).read_text() if Path(job[2]).exists() else "(no log)" for job in jobs}
+
+
+@pytest.mark.parametrize("command,args,autotune", COMMANDS, ids=[c[0] for c in COMMANDS])
+def test_every_command_line_sets_its_flags_before_jax_starts(command, args, autotune, first_backend_logs):
+    log = first_backend_logs[command]
+    lines = [ln for ln in log.splitlines() if ln.startswith("FLAGS ")]
+    assert lines, f"{command} never started a JAX backend: {log[-1500:]}"
     flags = json.loads(lines[0].removeprefix("FLAGS ")).split()
     assert SCHEDULER in flags, f"{command} started JAX before setting its XLA flags (had {flags})"
     assert ("--xla_gpu_autotune_level=0" in flags) != autotune, flags
