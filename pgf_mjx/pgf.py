@@ -61,7 +61,7 @@ from pgf_mjx.grid import cell_of, sq_distance_to_centres
 from pgf_mjx.wrappers import AutoResetWrapper
 
 GUIDANCE = ("astar", "euclidean", "none")
-ALLOCATORS = ("dfa", "greedy", "ring")
+ALLOCATORS = ("dfa", "greedy", "ring", "lanes")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -110,6 +110,12 @@ class PGFConfig:
     # every agent (a locked one from its goal, a requester from its position) is matched to one of
     # them by distance, and the requesters take theirs (`PGFEnv._ring`)
     ring_radius: float = 3.0  # m
+    # allocator="lanes" (beyond the paper; off by default): a drive, the team as one line sweeping the map
+    # along +x. Agent i owns the i-th of N equal bands of rows (y); a requester gets the candidate cell of its
+    # band in the lowest column (x), the nearest such cell if several, so each agent takes up the edge of the
+    # unsearched region in its band and the three edges advance together, pushing an evader that flees what it
+    # perceives towards the far wall; a band with no candidate left falls back to the agent's nearest
+    # candidate anywhere (`PGFEnv._lanes`)
     # informative frontier (project choice, beyond the paper): a candidate frontier cell must have at
     # least this fraction of the cells within `gain_radius` still unobserved-and-not-occupied
     # (0: every frontier cell is a candidate, the paper's DFA). The map's frontier comes from 10 m
@@ -652,6 +658,8 @@ class PGFEnv:
             )
         if cfg.allocator == "ring":
             return self._ring(bel, cand, xy, requesting, locked_goals, locked)
+        if cfg.allocator == "lanes":
+            return self._lanes(cand, xy, requesting, locked_goals)
         # greedy: every requester takes its nearest candidate cell, no coordination
         nearest, any_left = self._nearest(jp.broadcast_to(cand, (xy.shape[0], *self.shape)), xy)
         got = requesting & any_left
@@ -680,6 +688,22 @@ class PGFEnv:
         col = frontier.assign(cost, row_active=requesting | held, method=cfg.assigner)
         got = requesting & (col >= 0) & any_cand
         return jp.where(got[:, None], ring[jp.clip(col, 0, n - 1)], locked_goals), got
+
+    def _lanes(self, cand, xy, requesting, locked_goals):
+        """Sweep goals (`allocator="lanes"`): agent i's band is the rows i H / N <= row < (i + 1) H / N; its goal
+        is the nearest candidate cell of its band's lowest candidate column, else (no candidate in its band)
+        its nearest candidate anywhere; requesters get theirs when any candidate exists."""
+        n = xy.shape[0]
+        h, w = self.shape
+        band = jp.minimum(jp.arange(h) * n // h, n - 1)
+        mine = cand[None] & (band[None, :, None] == jp.arange(n)[:, None, None])
+        col = jp.arange(w)[None, None, :]
+        first = jp.min(jp.where(mine, col, w), axis=(1, 2))
+        edge, in_band = self._nearest(mine & (col == first[:, None, None]), xy)
+        anywhere, any_cand = self._nearest(jp.broadcast_to(cand, (n, h, w)), xy)
+        got = requesting & any_cand
+        goal = jp.where(in_band[:, None], edge, anywhere)
+        return jp.where(got[:, None], goal, locked_goals), got
 
     def _nearest(self, cand: Bool[Array, "n h w"], xy: Float[Array, "n 2"]):
         """Per agent, the centre of its nearest `cand` cell, and whether it has any."""

@@ -581,6 +581,48 @@ def test_ring_allocation_surrounds_the_focus_nearest_the_team(rollout):
         PGFConfig(allocator="ring", ring_radius=0.0)
 
 
+def _lanes_reference(pe, cand, xy, requesting, locked_goals):
+    """`PGFEnv._lanes` by brute force, cell by cell: per agent its band's candidates, their lowest column, the
+    nearest of that column's; else its nearest candidate anywhere."""
+    n, (h, w), res = xy.shape[0], pe.shape, pe.cfg.res
+    goals, got = np.array(locked_goals, np.float64), np.zeros(n, bool)
+    every = [(i, j) for i in range(h) for j in range(w) if cand[i, j]]
+    for a in range(n):
+        if not requesting[a] or not every:
+            continue
+        band = [(i, j) for i, j in every if min(i * n // h, n - 1) == a]
+        pool = [c for c in band if c[1] == min(j for _, j in band)] if band else every
+        i, j = min(pool, key=lambda c: (((c[1] + 0.5) * res - xy[a, 0]) ** 2 + ((c[0] + 0.5) * res - xy[a, 1]) ** 2, c))
+        goals[a], got[a] = ((j + 0.5) * res, (i + 0.5) * res), True
+    return goals, got
+
+
+def test_lanes_allocation_takes_the_lowest_column_of_each_agents_band(rollout):
+    """allocator="lanes": the requesters' goals are a brute-force reference's on the rollout's candidates, on
+    candidates left in one band only (the other agents fall back to their nearest), and with none nobody gets one."""
+    state = rollout.at(T // 2, 1)
+    bel, age = state.layer.belief, state.layer.search_age
+    xy = np.asarray(state.env.pose[:3, :2])
+    pe = PGFEnv(rollout.pgf.env, PGFConfig(allocator="lanes"))
+    lanes = jax.jit(pe._lanes)
+    locked_goals = np.full((3, 2), 0.125, np.float32)
+    cand = np.asarray(pe._candidates(bel, age, jp.asarray(locked_goals), jp.zeros(3, bool)))
+    h = cand.shape[0]
+    one_band = cand & (np.arange(h)[:, None] >= 2 * h // 3)  # only the last agent's band
+    assert cand[: h // 3].any() and cand[h // 3: 2 * h // 3].any() and one_band.any()
+    for c in (cand, one_band):
+        for requesting in (np.ones(3, bool), np.array([True, False, True])):
+            goals, got = lanes(jp.asarray(c), jp.asarray(xy), jp.asarray(requesting), jp.asarray(locked_goals))
+            want_goals, want_got = _lanes_reference(pe, c, xy, requesting, locked_goals)
+            np.testing.assert_array_equal(np.asarray(got), want_got)
+            np.testing.assert_allclose(np.asarray(goals), want_goals, atol=1e-5)
+    bands = np.asarray(lanes(jp.asarray(cand), jp.asarray(xy), jp.ones(3, bool), jp.asarray(locked_goals))[0])
+    assert np.all(np.diff(bands[:, 1]) > 0)  # each agent in its own band, bottom to top
+    none = lanes(jp.zeros_like(jp.asarray(cand)), jp.asarray(xy), jp.ones(3, bool), jp.asarray(locked_goals))
+    assert not np.asarray(none[1]).any()
+    np.testing.assert_array_equal(np.asarray(none[0]), locked_goals)
+
+
 def test_compacted_allocation_equals_the_whole_batch_allocation(rollout):
     """The allocator behind the gate on the rollout's states (123 envs): with the envs that request
     (a few: gathered) and with every env (more than a quarter: the whole batch), compacted and
