@@ -101,7 +101,7 @@ class PGFConfig:
     assigner: str = "auto"  # frontier.ASSIGNERS: the Hungarian step's method (exact either way; "auto" enumerates for small N, K)
     lock_radius: float = 1.0  # frontier cells this close to a teammate's locked goal are excluded
     frontier_map: str = "map"  # "map": the belief map's frontier; "observed": edge of the FOV-searched region (20x20 PID coverage at 200 steps: 66% vs 63%)
-    allocator: str = "dfa"  # "dfa": Directional Frontier Allocation; "greedy": nearest frontier cell; "ring": see below
+    allocator: str = "dfa"  # "dfa": Directional Frontier Allocation; "greedy": nearest frontier cell; "ring", "lanes": see below
     # allocator="ring" (beyond the paper; off by default, tried and not kept: lower than dfa on the GPU's
     # 1000 dev episodes of 20x20 for PID and both chunk-2 policies, README): herding goals that close one
     # region from several sides instead of spreading the team. The focus is the candidate cell
@@ -110,7 +110,8 @@ class PGFConfig:
     # every agent (a locked one from its goal, a requester from its position) is matched to one of
     # them by distance, and the requesters take theirs (`PGFEnv._ring`)
     ring_radius: float = 3.0  # m
-    # allocator="lanes" (beyond the paper; off by default): a drive, the team as one line sweeping the map
+    # allocator="lanes" (beyond the paper; off by default, tried and not kept: far below dfa on the GPU's 1000 dev
+    # episodes of 20x20 for PID and both chunk-2 policies, 12-15 points, README): a drive, the team as one line sweeping the map
     # along +x. Agent i owns the i-th of N equal bands of rows (y); a requester gets the candidate cell of its
     # band in the lowest column (x), the nearest such cell if several, so each agent takes up the edge of the
     # unsearched region in its band and the three edges advance together, pushing an evader that flees what it

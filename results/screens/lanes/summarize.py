@@ -1,0 +1,53 @@
+"""summary.md of the lanes (sweep allocator) screen, from the evaluation folders `gpu_lanes.sh` wrote:
+
+    python results/screens/lanes/summarize.py      # writes results/screens/lanes/summary.md
+
+Every lanes row is paired episode for episode (exact McNemar) with the same controller under the default allocator
+on the same starts: PID against `results/screens/ring/gpu/dev_pid_dfa` (the same command without the switch), each
+policy against its dfa row of the same process.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+from pgf_mjx.evaluate import pair_counts
+
+HERE = Path(__file__).resolve().parent
+PAIRS = [  # (reference folder, method), (folder, method): 1000 dev episodes of 20x20
+    ((HERE.parent / "ring" / "gpu" / "dev_pid_dfa", "pid"), (HERE / "gpu" / "dev_pid_lanes", "pid")),
+    ((HERE / "gpu" / "dev_los", "los_c2"), (HERE / "gpu" / "dev_los", "los_c2_lanes")),
+    ((HERE / "gpu" / "dev_euclid", "euclid_c2"), (HERE / "gpu" / "dev_euclid", "euclid_c2_lanes")),
+]
+
+
+def run(folder: Path, method: str) -> tuple[dict, list[bool]]:
+    """(table1.json row with the card, per-episode captures in episode order) of one method of a folder."""
+    data = json.loads((folder / "table1.json").read_text())
+    row = next(r for r in data["rows"] if r["method"] == method)
+    with open(folder / "episodes.csv") as f:
+        eps = sorted((int(r["episode"]), r["captured"] == "True") for r in csv.DictReader(f) if r["method"] == method)
+    return {**row, "device": data["device"].removeprefix("gpu:")}, [c for _, c in eps]
+
+
+def main() -> None:
+    lines = ["# allocator=lanes at evaluation: 1000 dev episodes of 20x20, no GPU autotuning (`gpu_lanes.sh`)", "",
+             "| controller | dfa SR (digest) | lanes SR (digest) | both / dfa only / lanes only, McNemar p | card |",
+             "|---|---|---|---|---|"]
+    for (rf, rm), (f, m) in PAIRS:
+        ref, a = run(rf, rm)
+        row, b = run(f, m)
+        if ref["starts"] != row["starts"]:
+            raise ValueError(f"{f}/{m} ran other starts than {rf}/{rm}")
+        p = pair_counts(a, b)
+        lines.append(f"| {rm} | {100 * ref['sr']:.1f}% (`{ref['episodes_digest'][:8]}`) | {100 * row['sr']:.1f}% "
+                     f"(`{row['episodes_digest'][:8]}`) | {p['both']} / {p['only_reference']} / {p['only_method']}, "
+                     f"p = {p['mcnemar_p']:.2g} | {row['device']} |")
+    (HERE / "summary.md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()
