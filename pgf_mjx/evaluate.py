@@ -573,6 +573,20 @@ def paired_markdown(pairs: list[dict]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def read_run(folder: Path, method: str) -> tuple[dict, list[bool]]:
+    """One method's row of an evaluation folder (table1.json + episodes.csv, one size), with the card it ran on
+    under "device" (the "gpu:" prefix dropped), and its captures in episode order: what screens pair across
+    folders with `pair_counts`."""
+    folder = Path(folder)
+    data = json.loads((folder / "table1.json").read_text())
+    rows = [r for r in data["rows"] if r["method"] == method]
+    if len(rows) != 1:
+        raise ValueError(f"{folder}: expected one row of {method!r} (one size), found {len(rows)}")
+    with open(folder / "episodes.csv", newline="") as f:
+        eps = sorted((int(r["episode"]), r["captured"] == "True") for r in csv.DictReader(f) if r["method"] == method)
+    return {**rows[0], "device": data["device"].removeprefix("gpu:")}, [c for _, c in eps]
+
+
 def write_paired(folder: Path, reference: str) -> list[dict]:
     """paired.{json,md} in an evaluation folder (table1.json + episodes.csv) against `reference`."""
     table, episodes = folder / "table1.json", folder / "episodes.csv"

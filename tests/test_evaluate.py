@@ -271,11 +271,11 @@ def test_paired_counts_hand_made_episodes_and_skips_unmatched_starts(tmp_path, c
     rows = [{"method": m, "size": 20, "starts": starts[m]} for m in outcomes] + [{"method": "euclidean", "size": 15, "starts": "t"}]
     records = [{"method": m, "size": "20", "episode": str(i), "captured": str(c)} for m, cs in outcomes.items() for i, c in enumerate(cs)]
     records += [{"method": "euclidean", "size": "15", "episode": "0", "captured": "True"}]  # no reference row on 15x15
-    (tmp_path / "table1.json").write_text(json.dumps({"rows": rows}))
+    (tmp_path / "table1.json").write_text(json.dumps({"rows": rows, "device": "gpu:Some Card"}))
     with open(tmp_path / "episodes.csv", "w", newline="") as f:
         w = csv.DictWriter(f, ["method", "size", "episode", "captured"])
         w.writeheader()
-        w.writerows(records)
+        w.writerows(records[::-1])  # any order: pairs and read_run go by episode index
     evaluate.main(["--paired", str(tmp_path)])
     out = capsys.readouterr().out
     assert "| 20x20 | pgf_mappo | euclidean | 1 | 3 | 0 | 2 | 0.25 |" in out
@@ -304,3 +304,8 @@ def test_paired_counts_hand_made_episodes_and_skips_unmatched_starts(tmp_path, c
     with pytest.raises(SystemExit):
         evaluate.main(["--paired", str(tmp_path / "missing")])
     assert "table1.json not found" in capsys.readouterr().err
+    # read_run: one method's row and its captures in episode order, what screens pair across folders
+    row, captures = evaluate.read_run(tmp_path, "pgf_mappo")
+    assert captures == outcomes["pgf_mappo"] and row["starts"] == "s" and row["device"] == "Some Card"
+    with pytest.raises(ValueError, match="expected one row of 'euclidean'"):
+        evaluate.read_run(tmp_path, "euclidean")  # rows on two sizes

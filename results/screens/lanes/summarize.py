@@ -9,11 +9,9 @@ policy against its dfa row of the same process.
 
 from __future__ import annotations
 
-import csv
-import json
 from pathlib import Path
 
-from pgf_mjx.evaluate import pair_counts
+from pgf_mjx.evaluate import pair_counts, read_run
 
 HERE = Path(__file__).resolve().parent
 PAIRS = [  # (reference folder, method), (folder, method): 1000 dev episodes of 20x20
@@ -23,22 +21,13 @@ PAIRS = [  # (reference folder, method), (folder, method): 1000 dev episodes of 
 ]
 
 
-def run(folder: Path, method: str) -> tuple[dict, list[bool]]:
-    """(table1.json row with the card, per-episode captures in episode order) of one method of a folder."""
-    data = json.loads((folder / "table1.json").read_text())
-    row = next(r for r in data["rows"] if r["method"] == method)
-    with open(folder / "episodes.csv") as f:
-        eps = sorted((int(r["episode"]), r["captured"] == "True") for r in csv.DictReader(f) if r["method"] == method)
-    return {**row, "device": data["device"].removeprefix("gpu:")}, [c for _, c in eps]
-
-
 def main() -> None:
     lines = ["# allocator=lanes at evaluation: 1000 dev episodes of 20x20, no GPU autotuning (`gpu_lanes.sh`)", "",
              "| controller | dfa SR (digest) | lanes SR (digest) | both / dfa only / lanes only, McNemar p | card |",
              "|---|---|---|---|---|"]
     for (rf, rm), (f, m) in PAIRS:
-        ref, a = run(rf, rm)
-        row, b = run(f, m)
+        ref, a = read_run(rf, rm)
+        row, b = read_run(f, m)
         if ref["starts"] != row["starts"]:
             raise ValueError(f"{f}/{m} ran other starts than {rf}/{rm}")
         p = pair_counts(a, b)

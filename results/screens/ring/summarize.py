@@ -8,11 +8,10 @@ exact McNemar; the pooled line adds the paired counts of every seed a setting ra
 
 from __future__ import annotations
 
-import csv
 import json
 from pathlib import Path
 
-from pgf_mjx.evaluate import mcnemar_p, pair_counts
+from pgf_mjx.evaluate import mcnemar_p, pair_counts, read_run
 from pgf_mjx.pgf import PGFConfig
 
 HERE = Path(__file__).resolve().parent
@@ -56,11 +55,7 @@ GPU_PAIRS = [  # (reference folder, method), (folder, method): 1000 dev episodes
 
 def gpu_run(folder: str, method: str) -> tuple[dict, list[bool]]:
     """(table1.json row, per-episode captures in episode order) of one method of a GPU folder."""
-    data = json.loads((GPU / folder / "table1.json").read_text())
-    row = next(r for r in data["rows"] if r["method"] == method)
-    with open(GPU / folder / "episodes.csv") as f:
-        eps = sorted((int(r["episode"]), r["captured"] == "True") for r in csv.DictReader(f) if r["method"] == method)
-    return {**row, "device": data["device"].removeprefix("gpu:")}, [c for _, c in eps]
+    return read_run(GPU / folder, method)
 
 
 def gpu_lines() -> list[str]:
