@@ -587,6 +587,16 @@ def read_run(folder: Path, method: str) -> tuple[dict, list[bool]]:
     return {**rows[0], "device": data["device"].removeprefix("gpu:")}, [c for _, c in eps]
 
 
+def pair_runs(reference: tuple[Path, str], other: tuple[Path, str]) -> tuple[dict, dict, dict]:
+    """Two rows of evaluation folders, each (folder, method), paired episode for episode: (reference row, other
+    row, `pair_counts`). Rows of other starts (starts hash) are an error, not a pairing."""
+    ref, a = read_run(*reference)
+    row, b = read_run(*other)
+    if ref["starts"] != row["starts"]:
+        raise ValueError(f"{other[0]}/{other[1]} ran other starts than {reference[0]}/{reference[1]}")
+    return ref, row, pair_counts(a, b)
+
+
 def write_paired(folder: Path, reference: str) -> list[dict]:
     """paired.{json,md} in an evaluation folder (table1.json + episodes.csv) against `reference`."""
     table, episodes = folder / "table1.json", folder / "episodes.csv"

@@ -309,3 +309,7 @@ def test_paired_counts_hand_made_episodes_and_skips_unmatched_starts(tmp_path, c
     assert captures == outcomes["pgf_mappo"] and row["starts"] == "s" and row["device"] == "Some Card"
     with pytest.raises(ValueError, match="expected one row of 'euclidean'"):
         evaluate.read_run(tmp_path, "euclidean")  # rows on two sizes
+    ref, row, counts = evaluate.pair_runs((tmp_path, "pgf_mappo"), (tmp_path, "pgf_mappo"))
+    assert (counts["both"], counts["only_reference"], counts["only_method"]) == (4, 0, 0) and ref == row
+    with pytest.raises(ValueError, match="ran other starts"):
+        evaluate.pair_runs((tmp_path, "pgf_mappo"), (tmp_path, "vanilla_mappo"))

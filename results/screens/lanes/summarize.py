@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from pgf_mjx.evaluate import pair_counts, read_run
+from pgf_mjx.evaluate import pair_runs
 
 HERE = Path(__file__).resolve().parent
 PAIRS = [  # (reference folder, method), (folder, method): 1000 dev episodes of 20x20
@@ -26,11 +26,7 @@ def main() -> None:
              "| controller | dfa SR (digest) | lanes SR (digest) | both / dfa only / lanes only, McNemar p | card |",
              "|---|---|---|---|---|"]
     for (rf, rm), (f, m) in PAIRS:
-        ref, a = read_run(rf, rm)
-        row, b = read_run(f, m)
-        if ref["starts"] != row["starts"]:
-            raise ValueError(f"{f}/{m} ran other starts than {rf}/{rm}")
-        p = pair_counts(a, b)
+        ref, row, p = pair_runs((rf, rm), (f, m))
         lines.append(f"| {rm} | {100 * ref['sr']:.1f}% (`{ref['episodes_digest'][:8]}`) | {100 * row['sr']:.1f}% "
                      f"(`{row['episodes_digest'][:8]}`) | {p['both']} / {p['only_reference']} / {p['only_method']}, "
                      f"p = {p['mcnemar_p']:.2g} | {row['device']} |")

@@ -11,7 +11,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from pgf_mjx.evaluate import mcnemar_p, pair_counts, read_run
+from pgf_mjx.evaluate import mcnemar_p, pair_counts, pair_runs
 from pgf_mjx.pgf import PGFConfig
 
 HERE = Path(__file__).resolve().parent
@@ -53,22 +53,13 @@ GPU_PAIRS = [  # (reference folder, method), (folder, method): 1000 dev episodes
 ]
 
 
-def gpu_run(folder: str, method: str) -> tuple[dict, list[bool]]:
-    """(table1.json row, per-episode captures in episode order) of one method of a GPU folder."""
-    return read_run(GPU / folder, method)
-
-
 def gpu_lines() -> list[str]:
     if not GPU.exists():
         return []
     out = ["", "## GPU: 1000 dev episodes of 20x20 without autotuning (`gpu_ring.sh`; the last row `gpu_ring_ft.sh`)", "",
            "| reference | SR | with ring | SR | both / reference only / ring only, p | card |", "|---|---|---|---|---|---|"]
     for (rf, rm), (f, m) in GPU_PAIRS:
-        ref, a = gpu_run(rf, rm)
-        row, b = gpu_run(f, m)
-        if ref["starts"] != row["starts"]:
-            raise ValueError(f"{f}/{m} ran other starts than {rf}/{rm}")
-        p = pair_counts(a, b)
+        ref, row, p = pair_runs((GPU / rf, rm), (GPU / f, m))
         radius = row["switches"].get("ring_radius", PGFConfig().ring_radius)  # ring_ft: trained at the default
         label = f"{m}, ring_radius {radius}" + (" (trained on ring goals)" if m == "ring_ft" else " at evaluation")
         out.append(f"| {rm} | {100 * ref['sr']:.1f}% | {label} | {100 * row['sr']:.1f}% | "
