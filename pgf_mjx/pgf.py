@@ -110,13 +110,13 @@ class PGFConfig:
     # every agent (a locked one from its goal, a requester from its position) is matched to one of
     # them by distance, and the requesters take theirs (`PGFEnv._ring`)
     ring_radius: float = 3.0  # m
-    # allocator="lanes" (beyond the paper; off by default, tried and not kept: far below dfa on the GPU's 1000 dev
-    # episodes of 20x20 for PID and both chunk-2 policies, 12-15 points, README): a drive, the team as one line sweeping the map
-    # along +x. Agent i owns the i-th of N equal bands of rows (y); a requester gets the candidate cell of its
-    # band in the lowest column (x), the nearest such cell if several, so each agent takes up the edge of the
-    # unsearched region in its band and the three edges advance together, pushing an evader that flees what it
-    # perceives towards the far wall; a band with no candidate left falls back to the agent's nearest
-    # candidate anywhere (`PGFEnv._lanes`)
+    # allocator="lanes" (beyond the paper; off by default, tried and not kept: 12-15 points below dfa on the
+    # GPU's 1000 dev episodes of 20x20 for PID and both chunk-2 policies, README): a drive, the team as one
+    # line sweeping the map along +x. Agent i owns the i-th of N equal bands of rows (y); a requester gets
+    # the candidate cell of its band in the lowest column (x), the nearest such cell if several, so each
+    # agent takes up the edge of the unsearched region in its band and the N edges advance together,
+    # pushing an evader that flees what it perceives towards the far wall; a band with no candidate left
+    # falls back to the agent's nearest candidate anywhere (`PGFEnv._lanes`)
     # informative frontier (project choice, beyond the paper): a candidate frontier cell must have at
     # least this fraction of the cells within `gain_radius` still unobserved-and-not-occupied
     # (0: every frontier cell is a candidate, the paper's DFA). The map's frontier comes from 10 m
