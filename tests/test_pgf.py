@@ -432,13 +432,14 @@ def test_search_age_counts_steps_since_the_cell_was_last_in_an_fov(rollout):
     """Layer.search_age against its recurrence: 0 on the cells some FOV covered this step (the
     step's masks recomputed from the previous belief), previous age + 1 elsewhere."""
     pe = rollout.pgf
+    sense = jax.jit(pe._sense)  # one compile instead of B * T eager calls (~30 s on the 2-core CPU)
     checked = 0
     for b in range(B):
         for t in range(2, T + 1):
             prev, cur = rollout.at(t - 1, b), rollout.at(t, b)
             if int(cur.env.step) != int(prev.env.step) + 1:
                 continue  # an auto-reset between the two
-            _, seen = pe._sense(prev.layer.belief, cur.env)
+            _, seen = sense(prev.layer.belief, cur.env)
             seen = np.asarray(seen).any(0)
             want = np.where(seen, 0, np.asarray(prev.layer.search_age) + 1)
             np.testing.assert_array_equal(np.asarray(cur.layer.search_age), np.minimum(want, pgf.SEARCH_AGE_CAP))
