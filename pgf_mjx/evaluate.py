@@ -573,6 +573,11 @@ def paired_markdown(pairs: list[dict]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def pair_text(p: dict) -> str:
+    """A `pair_counts` result as screens print it: "both / reference only / method only, p = x"."""
+    return f"{p['both']} / {p['only_reference']} / {p['only_method']}, p = {p['mcnemar_p']:.2g}"
+
+
 def read_run(folder: Path, method: str) -> tuple[dict, list[bool]]:
     """One method's row of an evaluation folder (table1.json + episodes.csv, one size), with the card it ran on
     under "device" (the "gpu:" prefix dropped), and its captures in episode order: what screens pair across

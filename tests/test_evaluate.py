@@ -311,5 +311,6 @@ def test_paired_counts_hand_made_episodes_and_skips_unmatched_starts(tmp_path, c
         evaluate.read_run(tmp_path, "euclidean")  # rows on two sizes
     ref, row, counts = evaluate.pair_runs((tmp_path, "pgf_mappo"), (tmp_path, "pgf_mappo"))
     assert (counts["both"], counts["only_reference"], counts["only_method"]) == (4, 0, 0) and ref == row
+    assert evaluate.pair_text(next(p for p in pairs if "skipped" not in p)) == "1 / 3 / 0, p = 0.25"
     with pytest.raises(ValueError, match="ran other starts"):
         evaluate.pair_runs((tmp_path, "pgf_mappo"), (tmp_path, "vanilla_mappo"))

@@ -10,7 +10,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from pgf_mjx.evaluate import pair_runs
+from pgf_mjx.evaluate import pair_runs, pair_text
 
 HERE = Path(__file__).resolve().parent
 GPU = HERE / "gpu"
@@ -32,9 +32,8 @@ def main() -> None:
                 continue
             ref, row, p = pair_runs((GPU / folder, "los_c2"), (GPU / folder, r["method"]))
             setting = ", ".join(f"{k}={v}" for k, v in row["switches"].items() if ref["switches"].get(k) != v)
-            lines.append(f"| {setting} | {seed} | {100 * row['sr']:.1f}% | {100 * ref['sr']:.1f}% | {p['both']} / "
-                         f"{p['only_reference']} / {p['only_method']}, p = {p['mcnemar_p']:.2g} | `{script}` | "
-                         f"{row['device']} |")
+            lines.append(f"| {setting} | {seed} | {100 * row['sr']:.1f}% | {100 * ref['sr']:.1f}% | {pair_text(p)} | "
+                         f"`{script}` | {row['device']} |")
     (HERE / "summary.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from pgf_mjx.evaluate import pair_runs
+from pgf_mjx.evaluate import pair_runs, pair_text
 
 HERE = Path(__file__).resolve().parent
 PAIRS = [  # (reference folder, method), (folder, method): 1000 dev episodes of 20x20
@@ -28,8 +28,7 @@ def main() -> None:
     for (rf, rm), (f, m) in PAIRS:
         ref, row, p = pair_runs((rf, rm), (f, m))
         lines.append(f"| {rm} | {100 * ref['sr']:.1f}% (`{ref['episodes_digest'][:8]}`) | {100 * row['sr']:.1f}% "
-                     f"(`{row['episodes_digest'][:8]}`) | {p['both']} / {p['only_reference']} / {p['only_method']}, "
-                     f"p = {p['mcnemar_p']:.2g} | {row['device']} |")
+                     f"(`{row['episodes_digest'][:8]}`) | {pair_text(p)} | {row['device']} |")
     (HERE / "summary.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from pgf_mjx.evaluate import mcnemar_p, pair_counts, pair_runs
+from pgf_mjx.evaluate import mcnemar_p, pair_counts, pair_runs, pair_text
 from pgf_mjx.pgf import PGFConfig
 
 HERE = Path(__file__).resolve().parent
@@ -63,7 +63,7 @@ def gpu_lines() -> list[str]:
         radius = row["switches"].get("ring_radius", PGFConfig().ring_radius)  # ring_ft: trained at the default
         label = f"{m}, ring_radius {radius}" + (" (trained on ring goals)" if m == "ring_ft" else " at evaluation")
         out.append(f"| {rm} | {100 * ref['sr']:.1f}% | {label} | {100 * row['sr']:.1f}% | "
-                   f"{p['both']} / {p['only_reference']} / {p['only_method']}, p = {p['mcnemar_p']:.2g} | {row['device']} |")
+                   f"{pair_text(p)} | {row['device']} |")
     return out
 
 
@@ -88,7 +88,7 @@ def main() -> None:
                     pair = "reference"
                 else:
                     p = pair_counts(captured(ref), captured(d))
-                    pair = f"{p['both']} / {p['only_reference']} / {p['only_method']}, p = {p['mcnemar_p']:.2g}"
+                    pair = pair_text(p)
                     acc = pooled.setdefault(stem, [0, 0, 0])
                     for i, k in enumerate(("episodes", "only_reference", "only_method")):
                         acc[i] += p[k]

@@ -11,7 +11,7 @@ import json
 import statistics
 from pathlib import Path
 
-from pgf_mjx.evaluate import pair_counts
+from pgf_mjx.evaluate import pair_counts, pair_text
 
 HERE = Path(__file__).resolve().parent
 GPU = HERE / "gpu"
@@ -48,7 +48,7 @@ def sr(r: dict) -> str:
 
 
 def pair(p: dict | None) -> str:
-    return "-" if p is None else f"{p['both']} / {p['only_reference']} / {p['only_method']}, p = {p['mcnemar_p']:.2g}"
+    return "-" if p is None else pair_text(p)
 
 
 def main() -> None:
@@ -101,7 +101,7 @@ def main() -> None:
         d = json.loads(path.read_text())
         assert d["starts"] == ref["starts"], f"{path}: other starts than the reference's"
         p = pair_counts(cap_ref, [e["outcome"] == "captured" for e in d["episodes"]])
-        out.append(f"| {name} | {split(d)} | {p['both']} / {p['only_reference']} / {p['only_method']}, p = {p['mcnemar_p']:.2g} |")
+        out.append(f"| {name} | {split(d)} | {pair_text(p)} |")
     (HERE / "summary.md").write_text("\n".join(out) + "\n")
     print("\n".join(out))
 
