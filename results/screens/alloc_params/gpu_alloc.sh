@@ -7,19 +7,9 @@
 # Needs checkpoints/chunk2 and no other checkpoint:   bash results/screens/gpu_carry.sh out checkpoints/chunk2
 set -uo pipefail
 source results/screens/line_of_sight/gpu_preamble.sh
-P=checkpoints/chunk2/los/pgf_mappo
-DEV="--sizes 20 --layout-set dev --episodes 1000"
 SETTINGS_A="greedy:allocator=greedy nosup:suppression=false wangle0:w_angle=0.0 wangle6:w_angle=6.0"
 SETTINGS_B="k12:n_candidates=12 lock3:lock_radius=3.0 gain05:min_gain=0.5 gainr3:gain_radius=3.0"
-half() {  # out settings...
-  local out=$1; shift
-  local methods="los_c2" args="--policy los_c2=$P"
-  for s in "$@"; do
-    local name=${s%%:*} kv=${s#*:}
-    methods="$methods $name"; args="$args --policy $name=$P --switch $name:$kv"
-  done
-  ev $out los_c2 --methods $methods $args $DEV
-}
-half dev_a $SETTINGS_A
-[ "$(left)" -gt 200 ] && half dev_b $SETTINGS_B
+source results/screens/alloc_params/settings_row.sh
+settings_row dev_a 0 $SETTINGS_A
+[ "$(left)" -gt 200 ] && settings_row dev_b 0 $SETTINGS_B
 echo "done at $((SECONDS-T0)) s"

@@ -8,18 +8,8 @@
 # Needs checkpoints/chunk2 and no other checkpoint:   bash results/screens/gpu_carry.sh out checkpoints/chunk2
 set -uo pipefail
 source results/screens/line_of_sight/gpu_preamble.sh
-P=checkpoints/chunk2/los/pgf_mappo
-DEV="--sizes 20 --layout-set dev --episodes 1000"
-half() {  # out seed settings...
-  local out=$1 seed=$2; shift 2
-  local methods="los_c2" args="--policy los_c2=$P"
-  for s in "$@"; do
-    local name=${s%%:*} kv=${s#*:}
-    methods="$methods $name"; args="$args --policy $name=$P --switch $name:$kv"
-  done
-  ev $out los_c2 --methods $methods $args $DEV --seed $seed
-}
+source results/screens/alloc_params/settings_row.sh
 NEW="gain09:min_gain=0.9 gain095:min_gain=0.95 gainr15:gain_radius=1.5"
-half dev_gain_s0 0 $NEW
-[ "$(left)" -gt 200 ] && half dev_gain_s1 1 $NEW nosup:suppression=false
+settings_row dev_gain_s0 0 $NEW
+[ "$(left)" -gt 200 ] && settings_row dev_gain_s1 1 $NEW nosup:suppression=false
 echo "done at $((SECONDS-T0)) s"
