@@ -14,14 +14,14 @@ import argparse
 import time
 
 from pgf_mjx import xla_flags
-from pgf_mjx.layout import FAMILIES
+from pgf_mjx.sim.layout import FAMILIES
 
 
 def main(argv=None) -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--arena", type=int, default=10, choices=[10, 15, 20])
     p.add_argument("--family", default="dense", choices=list(FAMILIES),
-                   help="layout family of the 15/20 m evaluation layouts (pgf_mjx.layout.FAMILIES)")
+                   help="layout family of the 15/20 m evaluation layouts (pgf_mjx.sim.layout.FAMILIES)")
     p.add_argument("--episodes", type=int, default=16)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--r-fov", type=float, default=2.0)
@@ -34,9 +34,9 @@ def main(argv=None) -> None:
     import jax.numpy as jp
     import numpy as np
 
-    from pgf_mjx import arena, layout, scripted, wrappers
-    from pgf_mjx.config import arena_config
-    from pgf_mjx.env import EnvParams, PursuitEnv
+    from pgf_mjx.sim import arena, layout, scripted, wrappers
+    from pgf_mjx.sim.config import arena_config
+    from pgf_mjx.sim.env import EnvParams, PursuitEnv
 
     if args.arena == 10 and args.family != "dense":
         raise SystemExit(f"demo: --arena 10 is the fixed training map: --family {args.family} needs --arena 15 or 20")

@@ -6,11 +6,11 @@
     python render/export_video.py --size 20 --seed 0 --steps 32 --out frame.png   # frame only
     python render/export_video.py --size 20 --seed 0 --steps 32 --out egl.png --compare cpu.png
 
-The episode runs jitted (`pgf_mjx.render.record`) for `--steps` control steps or until capture;
+The episode runs jitted (`pgf_mjx.viz.render.record`) for `--steps` control steps or until capture;
 its frames are rendered afterwards with MuJoCo's offscreen renderer (EGL, else OSMesa, or the
 `MUJOCO_GL` you set) and encoded with imageio-ffmpeg. `--size 10` is the fixed training map;
 15 and 20 use evaluation layout `--layout` (seed 1,000,000 + layout) of `--family` (dense, or
-boulders: `pgf_mjx.layout.FAMILIES`). `--seed` draws the spawn,
+boulders: `pgf_mjx.sim.layout.FAMILIES`). `--seed` draws the spawn,
 headings and the evader's noise.
 """
 
@@ -22,7 +22,7 @@ import time
 from pathlib import Path
 
 from pgf_mjx import xla_flags
-from pgf_mjx.layout import FAMILIES  # numpy and scipy only: safe before the GL backend is chosen
+from pgf_mjx.sim.layout import FAMILIES  # numpy and scipy only: safe before the GL backend is chosen
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -33,7 +33,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--size", type=int, default=20, choices=[10, 15, 20], help="arena side, metres")
     p.add_argument("--layout", type=int, default=0, help="evaluation layout index (15/20 m arenas)")
     p.add_argument("--family", default="dense", choices=list(FAMILIES),
-                   help="layout family of the 15/20 m evaluation layouts (pgf_mjx.layout.FAMILIES)")
+                   help="layout family of the 15/20 m evaluation layouts (pgf_mjx.sim.layout.FAMILIES)")
     p.add_argument("--seed", type=int, default=0, help="episode seed (spawn, headings, evader noise)")
     p.add_argument("--steps", type=int, default=512, help="control steps at most (stops at capture)")
     p.add_argument("--episodes", type=int, default=1,
@@ -84,10 +84,10 @@ def main(argv: list[str] | None = None) -> None:
         raise SystemExit(f"export_video: {err}")
     xla_flags.set_defaults()  # before JAX starts
 
-    from pgf_mjx import render
+    from pgf_mjx.viz import render
 
     try:
-        render.select_backend()  # before pgf_mjx.env imports mujoco
+        render.select_backend()  # before pgf_mjx.sim.env imports mujoco
     except (ValueError, RuntimeError) as err:
         raise SystemExit(f"export_video: {err}")
 

@@ -18,7 +18,7 @@ import sys
 from pathlib import Path
 
 from pgf_mjx import xla_flags
-from pgf_mjx.layout import FAMILIES  # numpy and scipy only: safe before the GL backend is chosen
+from pgf_mjx.sim.layout import FAMILIES  # numpy and scipy only: safe before the GL backend is chosen
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -28,7 +28,7 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--size", type=int, default=20, choices=[10, 15, 20], help="arena side, metres")
     p.add_argument("--layout", type=int, default=0, help="evaluation layout index (15/20 m arenas)")
     p.add_argument("--family", default="dense", choices=list(FAMILIES),
-                   help="layout family of the 15/20 m evaluation layouts (pgf_mjx.layout.FAMILIES)")
+                   help="layout family of the 15/20 m evaluation layouts (pgf_mjx.sim.layout.FAMILIES)")
     p.add_argument("--seed", type=int, default=0, help="episode seed (spawn, headings, evader noise)")
     p.add_argument("--steps", type=int, default=512, help="control steps at most (stops at capture)")
     p.add_argument("--out-dir", default="figures", help="folder for the PNGs")
@@ -43,7 +43,7 @@ def main(argv: list[str] | None = None) -> None:
 
     import jax
 
-    from pgf_mjx import render
+    from pgf_mjx.viz import render
 
     env = render.episode_env(args.size, args.layout, args.family)
     try:
@@ -62,7 +62,7 @@ def main(argv: list[str] | None = None) -> None:
     print(f"wrote {render.save_figure(render.trajectory_figure(env, trace, title), out / f'trajectory_{stem}.png')}")
     if trace.confidence is None:
         print(f"no confidence figure: the {who} rollout carries no confidence map (it comes from the "
-              "guidance layer; use --controller pid once pgf_mjx.pgf exists)")
+              "guidance layer; use --controller pid once pgf_mjx.guidance.pgf exists)")
     else:
         fig = render.confidence_figure(env, trace)
         print(f"wrote {render.save_figure(fig, out / f'confidence_{stem}.png')}")

@@ -32,9 +32,9 @@ import jax  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
-from pgf_mjx import layout, wrappers  # noqa: E402
-from pgf_mjx.config import make_config  # noqa: E402
-from pgf_mjx.env import PursuitEnv  # noqa: E402
+from pgf_mjx.sim import layout, wrappers  # noqa: E402
+from pgf_mjx.sim.config import make_config  # noqa: E402
+from pgf_mjx.sim.env import PursuitEnv  # noqa: E402
 
 
 class Compiled:

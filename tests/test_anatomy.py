@@ -1,4 +1,4 @@
-"""Failure anatomy (pgf_mjx.anatomy): the per-episode split into captured / seen and lost / never
+"""Failure anatomy (research.anatomy): the per-episode split into captured / seen and lost / never
 seen, on hand-made traces (steps after an episode ends never count)."""
 
 from types import SimpleNamespace
@@ -6,7 +6,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from pgf_mjx import anatomy
+from research import anatomy
 
 T, F = True, False
 
@@ -82,7 +82,7 @@ def test_cli_bad_arguments_are_errors_before_anything_compiles(capsys):
 
 def test_what_if_evader_range_reaches_the_env_on_the_same_starts_and_compiles_apart():
     """The override builds its own env (host-side, nothing compiled) with the starts of the frozen evader's."""
-    from pgf_mjx import evaluate
+    from pgf_mjx.eval import evaluate
 
     frozen = evaluate.Evaluator(10, 3, 4, 24, seed=2)
     near = evaluate.Evaluator(10, 3, 4, 24, seed=2, env_overrides={"evader_perception_range": 2.5})
@@ -110,7 +110,7 @@ def guidance_trace():
 def test_guidance_summary_hand_made_trace():
     """3 steps x 2 episodes x 2 pursuers: episode 1 ends on step 0 (its later steps never count),
     sub-goals within 1 m never count; cosines / distances chosen so each fraction is known."""
-    from pgf_mjx.hfsm import EXPLORATION as X, PURSUIT as P
+    from pgf_mjx.guidance.hfsm import EXPLORATION as X, PURSUIT as P
 
     cos, euclid, distance, done = guidance_trace()
     mode = np.array([[[X, X], [X, P]], [[X, X], [X, X]], [[P, X], [P, P]]])

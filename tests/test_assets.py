@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from mujoco import mjx
 
-from pgf_mjx import arena, layout
+from pgf_mjx.sim import arena, layout
 
 
 @pytest.mark.parametrize("name", ["pursuer", "evader"])

@@ -1,4 +1,4 @@
-"""Batched grid A* (`pgf_mjx.astar`) against a plain-Python `heapq` A* and Dijkstra with the same
+"""Batched grid A* (`pgf_mjx.guidance.astar`) against a plain-Python `heapq` A* and Dijkstra with the same
 move rules, plus hand-made guidance cases. Everything is compiled once per shape."""
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ import jax.numpy as jp
 import numpy as np
 import pytest
 
-from pgf_mjx import astar
+from pgf_mjx.guidance import astar
 
 N = 24  # random grids are N x N
 N_GRIDS = 256

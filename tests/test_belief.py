@@ -10,7 +10,7 @@ import jax.numpy as jp
 import numpy as np
 import pytest
 
-from pgf_mjx import belief
+from pgf_mjx.guidance import belief
 
 MAX_RANGE = 10.0
 MARCH_STEP = 1e-4  # metres between brute-force march points
@@ -403,7 +403,7 @@ def test_log_odds_bad_weights_are_clear_errors():
     for hit, cap in [(0, 8), (3, 2), (2, 200)]:
         with pytest.raises(ValueError, match="odds_hit"):
             belief.check_odds(hit, cap)
-    from pgf_mjx.pgf import PGFConfig
+    from pgf_mjx.guidance.pgf import PGFConfig
     with pytest.raises(ValueError, match="map_odds_hit"):
         PGFConfig(map_odds_hit=-1)
     with pytest.raises(ValueError, match="odds_cap"):

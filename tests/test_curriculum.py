@@ -7,7 +7,7 @@ import jax.numpy as jp
 import numpy as np
 import pytest
 
-from pgf_mjx import curriculum
+from pgf_mjx.guidance import curriculum
 
 
 def test_stage_values_follow_the_paper():

@@ -7,9 +7,9 @@ import jax.numpy as jp
 import numpy as np
 import pytest
 
-from pgf_mjx import wrappers
-from pgf_mjx.config import make_config
-from pgf_mjx.env import EnvParams, PursuitEnv
+from pgf_mjx.sim import wrappers
+from pgf_mjx.sim.config import make_config
+from pgf_mjx.sim.env import EnvParams, PursuitEnv
 
 
 # one batch size per shared env, so the tests here and in test_physics share compiled functions

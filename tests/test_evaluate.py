@@ -7,7 +7,8 @@ import jax
 import numpy as np
 import pytest
 
-from pgf_mjx import checkpoint, evaluate
+from pgf_mjx.learn import checkpoint
+from pgf_mjx.eval import evaluate
 
 ROOT = Path(__file__).resolve().parents[1]
 # Table I's policies (checkpoints/METHOD), the 20x20 fine-tunes (checkpoints/ft20/METHOD) and the 20x20
@@ -30,9 +31,9 @@ def test_committed_checkpoint_loads_and_its_runtime_step_equals_policy_step(name
     base = name.rsplit("/", 1)[-1]  # ft20/euclidean: the euclidean method, fine-tuned
     methods = [m for m, spec in evaluate.METHODS.items() if spec.checkpoint == base and not spec.switches]
     assert methods, f"checkpoints/{name}: no method of evaluate.METHODS uses a policy named {base}"
-    from pgf_mjx import mappo
+    from pgf_mjx.learn import mappo
 
-    for m in methods:  # the policy's training switches are the method's (pgf_mjx.mappo.METHODS), but for
+    for m in methods:  # the policy's training switches are the method's (pgf_mjx.learn.mappo.METHODS), but for
         # the map switches a fine-tune may set (ft20/los: line_of_sight), which the policy file then records
         want = mappo.make_train_config("table1", method=m).pgf_switches if m in mappo.METHODS else None
         if want is not None:
@@ -53,7 +54,7 @@ def test_dense_fine_tunes_trained_away_from_the_dev_and_evaluation_layouts():
     --layout-set dev` (seeds 0..49, which chose it) nor Table I (EVAL_SEED_OFFSET + i) uses."""
     import json
 
-    from pgf_mjx import layout
+    from pgf_mjx.sim import layout
 
     dense = 0
     for name in COMMITTED:
@@ -181,7 +182,7 @@ def test_boulders_family_runs_on_its_own_layouts_and_never_lands_in_table_one(tm
     of its own; no 10 m layouts; its tables go to results/eval_boulders, say so, and never merge."""
     import json
 
-    from pgf_mjx import rule_eval
+    from pgf_mjx.eval import rule_eval
 
     dense, boulders = (evaluate.Evaluator(15, 4, 2, 24, seed=0, family=f) for f in ("dense", "boulders"))
     assert dense.starts != boulders.starts
@@ -222,7 +223,7 @@ def test_boulders_family_runs_on_its_own_layouts_and_never_lands_in_table_one(tm
 def test_merge_orders_rows_keeps_sources_and_refuses_duplicates(tmp_path):
     import json
 
-    from pgf_mjx import rule_eval
+    from pgf_mjx.eval import rule_eval
 
     def row(method, size, k):
         return {"method": method, "label": method, "size": size, **rule_eval.summarise([True] * k + [False] * (4 - k),

@@ -1,4 +1,4 @@
-"""MJX's control step against MuJoCo C's `mj_step` on the same data (`pgf_mjx.fidelity`)."""
+"""MJX's control step against MuJoCo C's `mj_step` on the same data (`pgf_mjx.eval.fidelity`)."""
 
 from __future__ import annotations
 
@@ -8,7 +8,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from pgf_mjx import fidelity, layout
+from pgf_mjx.eval import fidelity
+from pgf_mjx.sim import layout
 
 B, T = 4, 30  # dense_env batch, control steps
 

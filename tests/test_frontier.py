@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from scipy.optimize import linear_sum_assignment
 
-from pgf_mjx import frontier
+from pgf_mjx.guidance import frontier
 
 RES = 0.5
 vhungarian = jax.jit(jax.vmap(frontier.hungarian))
@@ -416,7 +416,7 @@ def test_separable_squared_distances_match_a_float32_reference():
     """`grid.sq_distance_to_centres` on a non-square grid: (n, H, W), cell (row, col) at centre
     ((col + 0.5) res, (row + 0.5) res), equal to dx * dx + dy * dy in numpy float32 (within 1 ulp:
     XLA may fuse a multiply-add) and to differencing the (H*W, 2) centre table."""
-    from pgf_mjx.grid import sq_distance_to_centres
+    from pgf_mjx.guidance.grid import sq_distance_to_centres
 
     h, w, res = 7, 11, 0.25
     xy = np.random.default_rng(3).uniform(-0.5, 3.5, (4, 2)).astype(np.float32)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import jax.numpy as jp
 import numpy as np
 
-from pgf_mjx import hfsm
+from pgf_mjx.guidance import hfsm
 
 CFG = hfsm.HFSMConfig()
 XY = jp.array([[1.0, 1.0], [5.0, 5.0], [9.0, 9.0]])

@@ -1,4 +1,4 @@
-"""Tests for pgf_mjx.layout against brute-force geometry."""
+"""Tests for pgf_mjx.sim.layout against brute-force geometry."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import time
 import numpy as np
 import pytest
 
-from pgf_mjx import layout as lay
+from pgf_mjx.sim import layout as lay
 
 N_SEEDS = 200
 N_CONFIGS = 4

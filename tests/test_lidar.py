@@ -8,7 +8,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from pgf_mjx import arena, layout
+from pgf_mjx.sim import arena, layout
 
 TOL = 5e-4
 N_POSES = 60  # per arena; two arenas give 120 poses, 8 * 3 rays of each lidar per pose
@@ -117,7 +117,7 @@ def test_lidar_matches_mujoco_c(which, request):
 def test_noisy_ranges_error_model():
     """`lidar.noisy_ranges`: exact without noise; Gaussian noise on returns only (no-returns stay at
     the range); spurious returns at the asked rate, always short of the true distance."""
-    from pgf_mjx.lidar import noisy_ranges
+    from pgf_mjx.sim.lidar import noisy_ranges
 
     top = 10.0
     rng = np.random.default_rng(0)
@@ -152,7 +152,7 @@ def test_noisy_ranges_error_model():
 
 
 def test_map_noise_config_errors():
-    from pgf_mjx.pgf import PGFConfig
+    from pgf_mjx.guidance.pgf import PGFConfig
 
     with pytest.raises(ValueError, match="map_range_noise"):
         PGFConfig(map_range_noise=-0.01)

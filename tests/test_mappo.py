@@ -14,8 +14,8 @@ import jax.numpy as jp
 import numpy as np
 import pytest
 
-from pgf_mjx import checkpoint, mappo, networks
-from pgf_mjx.fast_env import FastEnv
+from pgf_mjx.learn import checkpoint, mappo, networks
+from pgf_mjx.learn.fast_env import FastEnv
 
 
 def _gae_reference(trunc, term, rewards, values, bootstrap, lam, gamma):
@@ -199,7 +199,7 @@ def test_time_limit_estimate_leaves_out_the_compiling_segment():
 
 
 def test_dense_training_arena_uses_dev_layouts_only():
-    from pgf_mjx import layout
+    from pgf_mjx.sim import layout
 
     pe = mappo.make_env(mappo.make_train_config("default", train_arena=15, train_layouts=3))
     assert (pe.env.cfg.arena_size, pe.shape) == (15.0, (60, 60))
@@ -222,7 +222,7 @@ def test_dense_training_arena_uses_dev_layouts_only():
         mappo.make_train_config("default", train_layout_seed=5)
     with pytest.raises(ValueError, match="stay below the evaluation seeds"):  # caught with the config, before a run starts
         mappo.make_train_config("default", train_arena=15, train_layouts=2, train_layout_seed=layout.EVAL_SEED_OFFSET - 1)
-    from pgf_mjx.config import arena_config
+    from pgf_mjx.sim.config import arena_config
 
     assert arena_config(15, 2, layout_set="dev", layout_seed=layout.EVAL_SEED_OFFSET - 2).layout_seed == layout.EVAL_SEED_OFFSET - 2
     with pytest.raises(ValueError, match="stay below the evaluation seeds"):
@@ -425,8 +425,8 @@ _TWO_DEVICES = textwrap.dedent(
     import os
     os.environ["XLA_FLAGS"] = "--xla_force_host_platform_device_count=2 --xla_cpu_enable_concurrency_optimized_scheduler=false --xla_backend_optimization_level=0"
     import json, re, jax, numpy as np
-    from pgf_mjx import mappo
-    from pgf_mjx.fast_env import FastEnv
+    from pgf_mjx.learn import mappo
+    from pgf_mjx.learn.fast_env import FastEnv
     assert len(jax.devices()) == 2, jax.devices()
     cfg = mappo.make_train_config("smoke", num_envs=4, num_minibatches=2)
     out = {}
@@ -447,7 +447,7 @@ _TWO_DEVICES = textwrap.dedent(
     # the PGF env's step and reset on 2 devices: each device solves the distance fields of its own
     # 2 envs x 3 agents (6 grids of 40 x 40), never the global 12 (no compaction across the sharded batch)
     import jax.numpy as jp
-    from pgf_mjx import rule_eval
+    from pgf_mjx.eval import rule_eval
     pe = rule_eval.make_envs(10, 1, {})
     keys = jax.random.split(jax.random.PRNGKey(0), 4)
     es = jax.eval_shape(jax.vmap(lambda k: pe.reset(k, jp.int32(4))), keys)

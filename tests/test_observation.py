@@ -6,7 +6,7 @@ import jax.numpy as jp
 import numpy as np
 import pytest
 
-from pgf_mjx import observation
+from pgf_mjx.guidance import observation
 
 
 def test_sizes():

@@ -8,10 +8,10 @@ import jax.numpy as jp
 import numpy as np
 import pytest
 
-from pgf_mjx import astar, belief, curriculum, hfsm, observation, pid
-from pgf_mjx.grid import cell_of
-from pgf_mjx import pgf
-from pgf_mjx.pgf import PGFConfig, PGFEnv, make_pgf_config
+from pgf_mjx.guidance import astar, belief, curriculum, hfsm, observation, pid
+from pgf_mjx.guidance.grid import cell_of
+from pgf_mjx.guidance import pgf
+from pgf_mjx.guidance.pgf import PGFConfig, PGFEnv, make_pgf_config
 
 T = 40  # steps of the shared rollout
 B = 3  # environments in it
@@ -653,8 +653,9 @@ def test_map_noise_and_log_odds_reach_the_layer(rollout):
     """The map rays carry `lidar.noisy_ranges` from the fold of the env key (the env key itself is
     untouched), and a log-odds layer's first sensing step is sticky occupancy's, outvoted where
     teammates saw a hit cell free: the same known cells, occupied only where sticky says so."""
-    from pgf_mjx import belief, lidar
-    from pgf_mjx.pgf import MAP_NOISE_STREAM
+    from pgf_mjx.guidance import belief
+    from pgf_mjx.sim import lidar
+    from pgf_mjx.guidance.pgf import MAP_NOISE_STREAM
 
     env = rollout.pgf.env
     s = jax.tree.map(jp.asarray, rollout.at(12, 0))

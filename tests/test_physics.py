@@ -7,9 +7,9 @@ import jax.numpy as jp
 import numpy as np
 import pytest
 
-from pgf_mjx import layout, physics
-from pgf_mjx.config import make_config
-from pgf_mjx.env import PursuitEnv
+from pgf_mjx.sim import layout, physics
+from pgf_mjx.sim.config import make_config
+from pgf_mjx.sim.env import PursuitEnv
 
 DT = 0.2
 

@@ -11,9 +11,9 @@ import jax
 import numpy as np
 import pytest
 
-from pgf_mjx import render
-from pgf_mjx.config import make_config
-from pgf_mjx.env import PursuitEnv
+from pgf_mjx.viz import render
+from pgf_mjx.sim.config import make_config
+from pgf_mjx.sim.env import PursuitEnv
 
 W, H = 320, 240
 STEPS = 8
@@ -70,7 +70,7 @@ def _at(image: np.ndarray, rc: np.ndarray) -> np.ndarray:
 
 
 def _obstacle_top(renderer) -> float:
-    from pgf_mjx import arena
+    from pgf_mjx.sim import arena
 
     return 2 * arena.OBSTACLE_HALF_HEIGHT  # visual cylinders stand on the floor
 
@@ -316,7 +316,7 @@ def test_bad_input_says_what_to_change(plain, train_env, trace, tmp_path):
     with pytest.raises(ValueError, match="index"):
         plain.frame(trace, trace.pose.shape[0])
     try:
-        import pgf_mjx.pgf  # noqa: F401
+        import pgf_mjx.guidance.pgf  # noqa: F401
     except ImportError:
         with pytest.raises(RuntimeError, match="guidance layer"):
             render.make_policy(env, "pid")

@@ -6,7 +6,7 @@ import jax.numpy as jp
 import numpy as np
 import pytest
 
-from pgf_mjx import curriculum, reward
+from pgf_mjx.guidance import curriculum, reward
 
 CFG = reward.RewardConfig()
 

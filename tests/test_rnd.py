@@ -5,9 +5,9 @@ import jax
 import jax.numpy as jp
 import numpy as np
 
-from pgf_mjx import mappo
-from pgf_mjx.fast_env import FastEnv
-from pgf_mjx.rnd import RND
+from pgf_mjx.learn import mappo
+from pgf_mjx.learn.fast_env import FastEnv
+from pgf_mjx.learn.rnd import RND
 
 
 def test_predictor_error_falls_on_repeated_states_and_stays_high_on_novel_ones():

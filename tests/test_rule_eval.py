@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from pgf_mjx import rule_eval
-from pgf_mjx.rule_eval import summarise, wilson
+from pgf_mjx.eval import rule_eval
+from pgf_mjx.eval.rule_eval import summarise, wilson
 
 
 @pytest.mark.parametrize("k, n, lo, hi", [(5, 10, 0.2366, 0.7634), (0, 10, 0.0, 0.2775), (10, 10, 0.7225, 1.0), (196, 200, 0.9496, 0.9922)])
@@ -42,8 +42,8 @@ def test_bad_pgf_override_is_a_clear_cli_error(capsys):
 
 
 def test_overrides_parse_as_literals_and_bench_checks_them_first(capsys, monkeypatch):
-    from pgf_mjx import bench
-    from pgf_mjx.config import parse_overrides
+    from pgf_mjx.eval import bench
+    from pgf_mjx.cli import parse_overrides
 
     got = parse_overrides(["a=3", "b=0.5", "c=True", "d=None", "e=(1, 2)", "f=astar", "hfsm.lkp_expiry=40"])
     assert got == {"a": 3, "b": 0.5, "c": True, "d": None, "e": (1, 2), "f": "astar", "hfsm.lkp_expiry": 40}

@@ -7,7 +7,8 @@ import jax.numpy as jp
 import numpy as np
 import pytest
 
-from pgf_mjx import evaluate, sensitivity
+from pgf_mjx.eval import evaluate
+from research import sensitivity
 
 
 def test_nudge_turns_only_the_headings():
@@ -109,8 +110,8 @@ def _product(m: int, k: int, n: int, fn):
 def test_tf32_scope_splits_the_physics_the_rays_and_the_rest(scope, rounded, monkeypatch):
     """Which products a scope rounds: inside `physics.integrate`, inside `PursuitEnv.sense`, and
     elsewhere (stand-ins that are one product each)."""
-    from pgf_mjx import physics
-    from pgf_mjx.env import PursuitEnv
+    from pgf_mjx.sim import physics
+    from pgf_mjx.sim.env import PursuitEnv
 
     exact = float(np.float32(1.0 + 2**-12))
     monkeypatch.setattr(physics, "integrate", lambda a, b: jp.dot(a, b))
@@ -148,7 +149,7 @@ def test_tf32_dots_rounds_products_inside_the_block_only():
 def test_tf32_evader_and_pursuer_rays_split_the_sensors(scope, monkeypatch):
     """`sense` is traced rounded and exact; the evader's fields come from one, the pursuers' from the
     other (a stand-in `sense` whose every field is one product)."""
-    from pgf_mjx.env import PursuitEnv, Sensors
+    from pgf_mjx.sim.env import PursuitEnv, Sensors
 
     fields = [f.name for f in dataclasses.fields(Sensors)]
     monkeypatch.setattr(PursuitEnv, "sense", lambda self, a, b: Sensors(**{f: jp.dot(a, b)[0, 0] for f in fields}))
@@ -166,7 +167,7 @@ def test_tf32_evader_and_pursuer_rays_split_the_sensors(scope, monkeypatch):
 
 
 def test_tf32_map_rays_rounds_the_belief_map_rays_only(monkeypatch):
-    from pgf_mjx.env import PursuitEnv
+    from pgf_mjx.sim.env import PursuitEnv
 
     monkeypatch.setattr(PursuitEnv, "static_rays", lambda self, a, b: jp.dot(a, b))
     monkeypatch.setattr(PursuitEnv, "sense", lambda self, a, b: jp.dot(a, b))

@@ -50,8 +50,8 @@ import importlib, json, os, pkgutil, runpy, signal, sys
 os.environ.pop("XLA_FLAGS", None)
 import jax, mujoco, pgf_mjx
 from mujoco import mjx
-for m in pkgutil.iter_modules(pgf_mjx.__path__):
-    importlib.import_module("pgf_mjx." + m.name)
+for m in pkgutil.walk_packages(pgf_mjx.__path__, "pgf_mjx."):
+    importlib.import_module(m.name)
 from jax._src import xla_bridge
 assert not xla_bridge.backends_are_initialized()
 def first_backend(*args, **kwargs):
@@ -80,17 +80,17 @@ for i, (target, argv, log) in enumerate(json.loads(sys.argv[1])):
 COMMANDS = [  # (command, arguments, keeps XLA's GPU autotuning)
     ("pgf_mjx.evaluate", ["--methods", "pid", "pgf_mappo", "--sizes", "10", "--episodes", "1",
                           "--switch", "pid:allocator=ring", "--out", "{tmp}/eval"], False),
-    ("pgf_mjx.rule_eval", ["--sizes", "10", "--episodes", "1", "--pgf", "allocator=ring", "--out", "{tmp}"], False),
-    ("pgf_mjx.anatomy", ["--method", "pgf_mappo", "--size", "10", "--episodes", "1", "--pgf", "allocator=ring",
+    ("pgf_mjx.eval.rule_eval", ["--sizes", "10", "--episodes", "1", "--pgf", "allocator=ring", "--out", "{tmp}"], False),
+    ("research.anatomy", ["--method", "pgf_mappo", "--size", "10", "--episodes", "1", "--pgf", "allocator=ring",
                          "--out", "{tmp}/a.json"], False),
-    ("pgf_mjx.sensitivity", ["--method", "pgf_mappo", "--size", "10", "--episodes", "1", "--out", "{tmp}"], False),
-    ("pgf_mjx.fidelity", ["--size", "10", "--envs", "1", "--steps", "1", "--out", "{tmp}/f.json"], False),
+    ("research.sensitivity", ["--method", "pgf_mappo", "--size", "10", "--episodes", "1", "--out", "{tmp}"], False),
+    ("pgf_mjx.eval.fidelity", ["--size", "10", "--envs", "1", "--steps", "1", "--out", "{tmp}/f.json"], False),
     ("pgf_mjx.demo", ["--arena", "10", "--episodes", "1"], False),
     ("render/figures.py", ["--size", "10", "--steps", "1", "--out-dir", "{tmp}"], False),
     ("render/export_video.py", ["--size", "10", "--steps", "1", "--out", "{tmp}/v.mp4"], False),
     ("pgf_mjx.bench", ["--arenas", "10", "--batch", "2", "--steps", "1", "--pgf", "allocator=ring"], True),
-    ("pgf_mjx.breakdown", ["--arena", "10", "--batch", "2", "--pgf", "allocator=ring"], True),
-    ("pgf_mjx.compute_time", ["--methods", "pid", "pgf_mappo", "--sizes", "10", "--steps", "1", "--out", "{tmp}"], True),
+    ("research.breakdown", ["--arena", "10", "--batch", "2", "--pgf", "allocator=ring"], True),
+    ("research.compute_time", ["--methods", "pid", "pgf_mappo", "--sizes", "10", "--steps", "1", "--out", "{tmp}"], True),
     ("train/mjx_train.py", ["--preset", "smoke", "allocator=ring", "--run-dir", "{tmp}/run"], True),
 ]
 
@@ -124,7 +124,7 @@ def test_importing_any_module_starts_no_jax_backend():
     """So a caller (or a command line) can still set XLA_FLAGS after its imports: no module creates an array when
     it is imported."""
     code = ("import importlib, pkgutil, pgf_mjx\n"
-            "for m in pkgutil.iter_modules(pgf_mjx.__path__): importlib.import_module('pgf_mjx.' + m.name)\n"
+            "for m in pkgutil.walk_packages(pgf_mjx.__path__, 'pgf_mjx.'): importlib.import_module(m.name)\n"
             "from jax._src import xla_bridge\n"
             "print('STARTED', xla_bridge.backends_are_initialized())\n")
     run = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=300)

@@ -14,10 +14,10 @@ wrote byte-identical policy files, at about half the env steps per second (39k a
 results/screens/gpu_determinism/README.md; tested on one H100 machine, not across cards). Give it again with
 --resume, or the continued run compiles autotuned kernels. The flag changes nothing on a CPU.
 
-KEY=VALUE overrides set `pgf_mjx.mappo.TrainConfig` fields (unknown keys are an error). The run
+KEY=VALUE overrides set `pgf_mjx.learn.mappo.TrainConfig` fields (unknown keys are an error). The run
 folder (--run-dir, default runs/<preset>) receives metrics.csv, tb/ (TensorBoard), resume/ (the
 full training state), policy.msgpack + policy.json (the inference checkpoint,
-`pgf_mjx.checkpoint.load_policy`) and summary.json.
+`pgf_mjx.learn.checkpoint.load_policy`) and summary.json.
 """
 
 from __future__ import annotations
@@ -33,7 +33,7 @@ def main(argv=None) -> dict:
     p.add_argument("overrides", nargs="*", metavar="KEY=VALUE", help="TrainConfig field overrides")
     p.add_argument("--preset", default="default", help="default (CPU, minutes), paper (GPU), smoke (tiny env)")
     p.add_argument("--method", default=None,
-                   help="a learned method of Table I (pgf_mjx.mappo.METHODS: pgf_mappo, euclidean, vanilla_mappo, mappo_rnd)")
+                   help="a learned method of Table I (pgf_mjx.learn.mappo.METHODS: pgf_mappo, euclidean, vanilla_mappo, mappo_rnd)")
     p.add_argument("--run-dir", default=None, help="output folder (default runs/<preset> or runs/<preset>_<method>)")
     p.add_argument("--resume", action="store_true", help="continue the run in --run-dir from its last checkpoint")
     p.add_argument("--time-limit", type=float, default=None,
@@ -49,7 +49,7 @@ def main(argv=None) -> dict:
     # before JAX starts: the CPU scheduler flag (MJX_NOTES.md); unless --deterministic, training keeps XLA's GPU
     # autotuning, faster than the evaluation's fixed kernels (pgf_mjx/xla_flags.py)
     xla_flags.set_defaults(autotune=not args.deterministic)
-    from pgf_mjx import mappo
+    from pgf_mjx.learn import mappo
 
     overrides = {}
     for item in args.overrides:

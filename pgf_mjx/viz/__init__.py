@@ -1,0 +1,1 @@
+"""Rendering: offscreen frames of the env's episodes, videos and figures (MuJoCo's renderer)."""
