@@ -13,8 +13,12 @@ drawn on top of it for the viewer.
 
 from __future__ import annotations
 
+import atexit
 import dataclasses
+import importlib.resources
 import math
+import shutil
+import tempfile
 from pathlib import Path
 
 import mujoco
@@ -22,7 +26,26 @@ import numpy as np
 
 from pgf_mjx.sim import layout as layout_lib
 
-ASSET_DIR = Path(__file__).resolve().parent.parent / "assets" / "mjcf"
+
+def _asset_dir() -> Path:
+    """The folder of the MJCF assets, package data of `pgf_mjx` (pyproject's package-data).
+
+    MuJoCo opens the files and their `<include>`s itself, so it needs a folder on disk: that is the
+    package's own folder for a regular or editable install. A package imported from a zip file gets
+    a copy in a temporary folder, removed at exit.
+    """
+    root = importlib.resources.files("pgf_mjx") / "assets" / "mjcf"
+    if isinstance(root, Path):
+        return root.resolve()
+    copy = Path(tempfile.mkdtemp(prefix="pgf_mjx_mjcf_"))
+    atexit.register(shutil.rmtree, copy, ignore_errors=True)
+    for f in root.iterdir():
+        if f.is_file():
+            (copy / f.name).write_bytes(f.read_bytes())
+    return copy
+
+
+ASSET_DIR = _asset_dir()
 
 # Geom groups. Visuals sit in group 0 (shown by the viewer), the geoms that rays and contacts see in
 # groups 3-5 (hidden by default; press 3/4/5 in the viewer to show them).
