@@ -524,106 +524,6 @@ def test_gate_runs_fn_only_where_asked_and_compaction_changes_nothing():
         pgf._gated(jp.array(True), fn, (fb[0][0].astype(jp.int32), fb[1][0]), (x[0], y))
 
 
-def _ring_reference(pe, bel, cand, xy, requesting, locked_goals, locked):
-    """`PGFEnv._ring` by brute force: nearest candidate to the centroid, the circle, the nearest
-    not-occupied cell to each of its points, and the best of all permutations."""
-    import itertools
-
-    n, (h, w), res = xy.shape[0], pe.shape, pe.cfg.res
-    rows, cols = np.meshgrid(np.arange(h), np.arange(w), indexing="ij")  # row = y, column = x
-    cells = (np.stack([cols.ravel(), rows.ravel()], -1) + 0.5) * res
-    centroid = xy.mean(axis=0)
-    flat = cand.reshape(-1)
-    focus = cells[flat][np.argmin(((cells[flat] - centroid) ** 2).sum(-1))]
-    base = np.arctan2(*(centroid - focus)[::-1])
-    ang = base + np.arange(n) * 2 * np.pi / n
-    points = focus + pe.cfg.ring_radius * np.stack([np.cos(ang), np.sin(ang)], -1)
-    room = cells[np.asarray(bel.team).reshape(-1) != belief.OCCUPIED]
-    ring = np.stack([room[np.argmin(((room - q) ** 2).sum(-1))] for q in points])
-    held = locked & ~requesting
-    origin = np.where(held[:, None], locked_goals, xy)
-    best = min(itertools.permutations(range(n)),
-               key=lambda perm: sum(np.linalg.norm(origin[i] - ring[perm[i]]) for i in range(n)))
-    goals = np.where(requesting[:, None], ring[list(best)], locked_goals)
-    return goals, requesting.copy(), ring
-
-
-def test_ring_allocation_surrounds_the_focus_nearest_the_team(rollout):
-    """allocator="ring": the requesters' goals are a brute-force reference's (focus = the candidate
-    nearest the team's centroid, goals 120 deg apart around it, snapped off occupied cells, matched
-    by the best permutation), a locked agent keeps its goal and the place nearest it, and with no
-    candidate nobody gets a goal."""
-    state = rollout.at(T // 2, 1)
-    bel, age = state.layer.belief, state.layer.search_age
-    xy = np.asarray(state.env.pose[:3, :2])
-    pe = PGFEnv(rollout.pgf.env, PGFConfig(allocator="ring", ring_radius=2.5))
-    ring = jax.jit(pe._ring)
-    locked_goals = xy.astype(np.float32)
-    cand = np.asarray(pe._candidates(bel, age, jp.asarray(locked_goals), jp.zeros(3, bool)))
-    assert cand.sum() >= 3
-    places = _ring_reference(pe, bel, cand, xy, np.ones(3, bool), locked_goals, np.zeros(3, bool))[2]
-    # agent 0 holds the place farthest from it: matched from its goal, it keeps that place
-    far = places[np.argmax(np.linalg.norm(places - xy[0], axis=-1))]
-    for requesting, locked in ((np.ones(3, bool), np.zeros(3, bool)), (np.array([False, True, True]), np.array([True, False, False]))):
-        locked_goals = np.asarray(np.where(locked[:, None], far, xy), np.float32)
-        cand = np.asarray(pe._candidates(bel, age, jp.asarray(locked_goals), jp.asarray(locked & ~requesting)))
-        goals, got = ring(bel, jp.asarray(cand), jp.asarray(xy), jp.asarray(requesting), jp.asarray(locked_goals), jp.asarray(locked))
-        want_goals, want_got, _ = _ring_reference(pe, bel, cand, xy, requesting, locked_goals, locked)
-        np.testing.assert_array_equal(np.asarray(got), want_got)
-        np.testing.assert_allclose(np.asarray(goals), want_goals, atol=1e-5)
-        ask = np.flatnonzero(requesting)
-        assert len({tuple(g) for g in np.asarray(goals)[ask]}) == len(ask)  # distinct places
-    np.testing.assert_array_equal(np.asarray(goals)[0], far)  # the locked agent keeps its goal
-    assert not np.any(np.all(np.isclose(np.asarray(goals)[1:], far), axis=-1))  # and nobody else takes it
-    none = ring(bel, jp.zeros_like(jp.asarray(cand)), jp.asarray(xy), jp.ones(3, bool), jp.asarray(locked_goals), jp.zeros(3, bool))
-    assert not np.asarray(none[1]).any()
-    np.testing.assert_array_equal(np.asarray(none[0]), locked_goals)
-    with pytest.raises(ValueError, match="ring_radius"):
-        PGFConfig(allocator="ring", ring_radius=0.0)
-
-
-def _lanes_reference(pe, cand, xy, requesting, locked_goals):
-    """`PGFEnv._lanes` by brute force, cell by cell: per agent its band's candidates, their lowest column, the
-    nearest of that column's; else its nearest candidate anywhere."""
-    n, (h, w), res = xy.shape[0], pe.shape, pe.cfg.res
-    goals, got = np.array(locked_goals, np.float64), np.zeros(n, bool)
-    every = [(i, j) for i in range(h) for j in range(w) if cand[i, j]]
-    for a in range(n):
-        if not requesting[a] or not every:
-            continue
-        band = [(i, j) for i, j in every if min(i * n // h, n - 1) == a]
-        pool = [c for c in band if c[1] == min(j for _, j in band)] if band else every
-        i, j = min(pool, key=lambda c: (((c[1] + 0.5) * res - xy[a, 0]) ** 2 + ((c[0] + 0.5) * res - xy[a, 1]) ** 2, c))
-        goals[a], got[a] = ((j + 0.5) * res, (i + 0.5) * res), True
-    return goals, got
-
-
-def test_lanes_allocation_takes_the_lowest_column_of_each_agents_band(rollout):
-    """allocator="lanes": the requesters' goals are a brute-force reference's on the rollout's candidates, on
-    candidates left in one band only (the other agents fall back to their nearest), and with none nobody gets one."""
-    state = rollout.at(T // 2, 1)
-    bel, age = state.layer.belief, state.layer.search_age
-    xy = np.asarray(state.env.pose[:3, :2])
-    pe = PGFEnv(rollout.pgf.env, PGFConfig(allocator="lanes"))
-    lanes = jax.jit(pe._lanes)
-    locked_goals = np.full((3, 2), 0.125, np.float32)
-    cand = np.asarray(pe._candidates(bel, age, jp.asarray(locked_goals), jp.zeros(3, bool)))
-    h = cand.shape[0]
-    one_band = cand & (np.arange(h)[:, None] >= 2 * h // 3)  # only the last agent's band
-    assert cand[: h // 3].any() and cand[h // 3: 2 * h // 3].any() and one_band.any()
-    for c in (cand, one_band):
-        for requesting in (np.ones(3, bool), np.array([True, False, True])):
-            goals, got = lanes(jp.asarray(c), jp.asarray(xy), jp.asarray(requesting), jp.asarray(locked_goals))
-            want_goals, want_got = _lanes_reference(pe, c, xy, requesting, locked_goals)
-            np.testing.assert_array_equal(np.asarray(got), want_got)
-            np.testing.assert_allclose(np.asarray(goals), want_goals, atol=1e-5)
-    bands = np.asarray(lanes(jp.asarray(cand), jp.asarray(xy), jp.ones(3, bool), jp.asarray(locked_goals))[0])
-    assert np.all(np.diff(bands[:, 1]) > 0)  # each agent in its own band, bottom to top
-    none = lanes(jp.zeros_like(jp.asarray(cand)), jp.asarray(xy), jp.ones(3, bool), jp.asarray(locked_goals))
-    assert not np.asarray(none[1]).any()
-    np.testing.assert_array_equal(np.asarray(none[0]), locked_goals)
-
-
 def test_compacted_allocation_equals_the_whole_batch_allocation(rollout):
     """The allocator behind the gate on the rollout's states (123 envs): with the envs that request
     (a few: gathered) and with every env (more than a quarter: the whole batch), compacted and
@@ -649,23 +549,14 @@ def test_compacted_allocation_equals_the_whole_batch_allocation(rollout):
             np.testing.assert_array_equal(np.asarray(got_whole[k]), want)
 
 
-def test_map_noise_and_log_odds_reach_the_layer(rollout):
-    """The map rays carry `lidar.noisy_ranges` from the fold of the env key (the env key itself is
-    untouched), and a log-odds layer's first sensing step is sticky occupancy's, outvoted where
-    teammates saw a hit cell free: the same known cells, occupied only where sticky says so."""
+def test_log_odds_reach_the_layer(rollout):
+    """A log-odds layer's first sensing step is sticky occupancy's, outvoted where teammates saw a
+    hit cell free: the same known cells, occupied only where sticky says so."""
     from pgf_mjx.guidance import belief
-    from pgf_mjx.sim import lidar
-    from pgf_mjx.guidance.pgf import MAP_NOISE_STREAM
 
     env = rollout.pgf.env
     s = jax.tree.map(jp.asarray, rollout.at(12, 0))
     sticky_pe, odds_pe = PGFEnv(env, PGFConfig()), PGFEnv(env, PGFConfig(map_odds_hit=2))
-    exact = np.asarray(sticky_pe._map_rays(s.env))
-    noisy_pe = PGFEnv(env, PGFConfig(map_range_noise=0.05, map_spurious=0.2))
-    noisy = np.asarray(noisy_pe._map_rays(s.env))
-    want = lidar.noisy_ranges(jax.random.fold_in(s.env.key, MAP_NOISE_STREAM), jp.asarray(exact), env.cfg.lidar_range, 0.05, 0.2)
-    np.testing.assert_array_equal(noisy, np.asarray(want))
-    assert np.mean(noisy != exact) > 0.2
 
     sticky, _ = sticky_pe._sense(sticky_pe._fresh(s.env).belief, s.env)
     odds, _ = odds_pe._sense(odds_pe._fresh(s.env).belief, s.env)

@@ -79,19 +79,19 @@ for i, (target, argv, log) in enumerate(json.loads(sys.argv[1])):
 """
 COMMANDS = [  # (command, arguments, keeps XLA's GPU autotuning)
     ("pgf_mjx.evaluate", ["--methods", "pid", "pgf_mappo", "--sizes", "10", "--episodes", "1",
-                          "--switch", "pid:allocator=ring", "--out", "{tmp}/eval"], False),
-    ("pgf_mjx.eval.rule_eval", ["--sizes", "10", "--episodes", "1", "--pgf", "allocator=ring", "--out", "{tmp}"], False),
-    ("research.anatomy", ["--method", "pgf_mappo", "--size", "10", "--episodes", "1", "--pgf", "allocator=ring",
+                          "--switch", "pid:allocator=greedy", "--out", "{tmp}/eval"], False),
+    ("pgf_mjx.eval.rule_eval", ["--sizes", "10", "--episodes", "1", "--pgf", "allocator=greedy", "--out", "{tmp}"], False),
+    ("research.anatomy", ["--method", "pgf_mappo", "--size", "10", "--episodes", "1", "--pgf", "allocator=greedy",
                          "--out", "{tmp}/a.json"], False),
     ("research.sensitivity", ["--method", "pgf_mappo", "--size", "10", "--episodes", "1", "--out", "{tmp}"], False),
     ("pgf_mjx.eval.fidelity", ["--size", "10", "--envs", "1", "--steps", "1", "--out", "{tmp}/f.json"], False),
     ("pgf_mjx.demo", ["--arena", "10", "--episodes", "1"], False),
     ("render/figures.py", ["--size", "10", "--steps", "1", "--out-dir", "{tmp}"], False),
     ("render/export_video.py", ["--size", "10", "--steps", "1", "--out", "{tmp}/v.mp4"], False),
-    ("pgf_mjx.bench", ["--arenas", "10", "--batch", "2", "--steps", "1", "--pgf", "allocator=ring"], True),
-    ("research.breakdown", ["--arena", "10", "--batch", "2", "--pgf", "allocator=ring"], True),
+    ("pgf_mjx.bench", ["--arenas", "10", "--batch", "2", "--steps", "1", "--pgf", "allocator=greedy"], True),
+    ("research.breakdown", ["--arena", "10", "--batch", "2", "--pgf", "allocator=greedy"], True),
     ("research.compute_time", ["--methods", "pid", "pgf_mappo", "--sizes", "10", "--steps", "1", "--out", "{tmp}"], True),
-    ("train/mjx_train.py", ["--preset", "smoke", "allocator=ring", "--run-dir", "{tmp}/run"], True),
+    ("train/mjx_train.py", ["--preset", "smoke", "allocator=greedy", "--run-dir", "{tmp}/run"], True),
 ]
 
 

@@ -54,7 +54,7 @@ from flax import struct
 from jaxtyping import Array, Bool, Float, Int
 
 from pgf_mjx.guidance import astar, belief, curriculum, frontier, hfsm, observation, reward
-from pgf_mjx.sim import layout, lidar
+from pgf_mjx.sim import layout
 from pgf_mjx.guidance.batching import fold_vmaps
 from pgf_mjx.sim.config import _checked
 from pgf_mjx.sim.env import PursuitEnv, State
@@ -62,7 +62,7 @@ from pgf_mjx.guidance.grid import cell_of, sq_distance_to_centres
 from pgf_mjx.sim.wrappers import AutoResetWrapper
 
 GUIDANCE = ("astar", "euclidean", "none")
-ALLOCATORS = ("dfa", "greedy", "ring", "lanes")
+ALLOCATORS = ("dfa", "greedy")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -101,23 +101,7 @@ class PGFConfig:
     w_angle: float = 2.0
     assigner: str = "auto"  # frontier.ASSIGNERS: the Hungarian step's method (exact either way; "auto" enumerates for small N, K)
     lock_radius: float = 1.0  # frontier cells this close to a teammate's locked goal are excluded
-    frontier_map: str = "map"  # "map": the belief map's frontier; "observed": edge of the FOV-searched region (20x20 PID coverage at 200 steps: 66% vs 63%)
-    allocator: str = "dfa"  # "dfa": Directional Frontier Allocation; "greedy": nearest frontier cell; "ring", "lanes": see below
-    # allocator="ring" (beyond the paper; off by default, tried and not kept: lower than dfa on the GPU's
-    # 1000 dev episodes of 20x20 for PID and both chunk-2 policies, README): herding goals that close one
-    # region from several sides instead of spreading the team. The focus is the candidate cell
-    # nearest the team's centroid; the N goals sit on a circle of `ring_radius` around it, 360/N deg
-    # apart, the first on the team's side, each snapped to the nearest cell no ray found occupied;
-    # every agent (a locked one from its goal, a requester from its position) is matched to one of
-    # them by distance, and the requesters take theirs (`PGFEnv._ring`)
-    ring_radius: float = 3.0  # m
-    # allocator="lanes" (beyond the paper; off by default, tried and not kept: 12-15 points below dfa on the
-    # GPU's 1000 dev episodes of 20x20 for PID and both chunk-2 policies, README): a drive, the team as one
-    # line sweeping the map along +x. Agent i owns the i-th of N equal bands of rows (y); a requester gets
-    # the candidate cell of its band in the lowest column (x), the nearest such cell if several, so each
-    # agent takes up the edge of the unsearched region in its band and the N edges advance together,
-    # pushing an evader that flees what it perceives towards the far wall; a band with no candidate left
-    # falls back to the agent's nearest candidate anywhere (`PGFEnv._lanes`)
+    allocator: str = "dfa"  # "dfa": Directional Frontier Allocation; "greedy": nearest frontier cell (no coordination)
     # informative frontier (project choice, beyond the paper): a candidate frontier cell must have at
     # least this fraction of the cells within `gain_radius` still unobserved-and-not-occupied
     # (0: every frontier cell is a candidate, the paper's DFA). The map's frontier comes from 10 m
@@ -142,22 +126,11 @@ class PGFConfig:
     sweep_clearance: int = 2  # cells: sweep targets keep this far from occupied cells  # Local Sweep covers the unobserved cells this close to the locked goal
     map_rays: int = 32  # static rays per pursuer for the belief map and FOV occlusion (0: the 8 lidar rays)
     fov_free: bool = True  # the FOV disc marks cells free in the maps
-    # metres: a map ray's hit also marks occupied the cell of the point this far before it (a
-    # sub-cell inflation; `belief.ray_evidence`); 0: the hit's cell alone
-    hit_margin: float = 0.0
     # occupancy of the maps: 0 sticky (one hit marks a cell occupied for good); k > 0 log-odds
     # counts (belief module docstring): a step's hit adds k, a free pass subtracts 1, clipped to
     # +-map_odds_cap, so false returns are outvoted instead of kept
     map_odds_hit: int = 0
     map_odds_cap: int = 8
-    # range errors on the map rays (`lidar.noisy_ranges`, keyed by a stream of the env key that the
-    # evader's noise does not use): Gaussian noise (m) on every return, and the per-ray probability
-    # of a spurious return short of the true surface; 0, 0 = exact rays
-    map_range_noise: float = 0.0
-    map_spurious: float = 0.0
-    # the sensor also reports its no-returns as ranges, with the same noise (`map_range_noise` > 0):
-    # about half of them read as hits just short of the lidar range (the README's ray-noise screen)
-    map_noise_no_returns: bool = False
     confidence_decay: float = 0.99
     stage: int = curriculum.N_STAGES - 1  # curriculum stage of `reset` (0-based; last = evaluation)
     auto_reset: bool = False  # Brax-style auto-reset inside `step` (for learners)
@@ -172,10 +145,6 @@ class PGFConfig:
             raise ValueError(f"line_of_sight shortcuts the A* guidance: it needs guidance='astar', got {self.guidance!r}")
         if self.allocator not in ALLOCATORS:
             raise ValueError(f"allocator must be one of {ALLOCATORS}, got {self.allocator!r}")
-        if not self.ring_radius > 0:
-            raise ValueError(f"ring_radius must be > 0 (m), got {self.ring_radius}")
-        if self.frontier_map not in ("observed", "map"):
-            raise ValueError(f"frontier_map must be 'observed' or 'map', got {self.frontier_map!r}")
         if not self.res > 0:
             raise ValueError(f"res must be > 0 (m), got {self.res}")
         if self.tick_allocation and not self.sync_replan:
@@ -193,14 +162,6 @@ class PGFConfig:
                 f"path_cells={self.path_cells} cannot reach the {self.lookahead} m lookahead at "
                 f"res={self.res}; use path_cells >= {math.ceil(self.lookahead / self.res + 2)}"
             )
-        if not 0 <= self.hit_margin < self.res:
-            raise ValueError(f"hit_margin must be in [0, res = {self.res}) m, got {self.hit_margin}")
-        if not self.map_range_noise >= 0:
-            raise ValueError(f"map_range_noise is a standard deviation in metres, >= 0; got {self.map_range_noise}")
-        if not 0 <= self.map_spurious <= 1:
-            raise ValueError(f"map_spurious is a per-ray probability, in [0, 1]; got {self.map_spurious}")
-        if self.map_noise_no_returns and not self.map_range_noise > 0:
-            raise ValueError("map_noise_no_returns puts map_range_noise on the no-return rays too; set map_range_noise > 0")
         if self.map_odds_hit < 0:
             raise ValueError(f"map_odds_hit must be 0 (sticky occupancy) or >= 1 (log-odds), got {self.map_odds_hit}")
         if self.map_odds_hit > 0:
@@ -261,7 +222,6 @@ class Layer:
 
 
 SEARCH_AGE_CAP = 1 << 20  # "never searched" in `Layer.search_age` (steps; far above any episode)
-MAP_NOISE_STREAM = 0x6D6170  # fold_in tag of the map rays' noise key (the evader splits the env key, never folds it)
 
 
 @struct.dataclass
@@ -537,13 +497,7 @@ class PGFEnv:
     def _map_rays(self, es: State) -> Float[Array, "n r"]:
         """The rays that build the belief maps: `map_rays` static rays, or the 8 lidar rays."""
         cfg = self.cfg
-        d = es.sensors.wall_lidar if cfg.map_rays == 0 else self.env.static_rays(es.layout, es.pose, cfg.map_rays)
-        if cfg.map_range_noise > 0 or cfg.map_spurious > 0:
-            key = jax.random.fold_in(es.key, MAP_NOISE_STREAM)
-            d = lidar.noisy_ranges(
-                key, d, self.env.cfg.lidar_range, cfg.map_range_noise, cfg.map_spurious, cfg.map_noise_no_returns
-            )
-        return d
+        return es.sensors.wall_lidar if cfg.map_rays == 0 else self.env.static_rays(es.layout, es.pose, cfg.map_rays)
 
     def _sense(self, bel: belief.BeliefState, es: State) -> tuple[belief.BeliefState, Bool[Array, "n h w"]]:
         """The belief maps updated from the sensed state `es`, and the cells each FOV saw."""
@@ -553,7 +507,7 @@ class PGFEnv:
             bel, es.pose[:n, :2], es.pose[:n, 2], self._map_rays(es), es.params.r_fov, cfg.fused,
             max_range=ecfg.lidar_range, decay=cfg.confidence_decay,
             fov_half_angle=ecfg.fov_half_angle, fov_free=cfg.fov_free, with_seen=True,
-            odds_hit=cfg.map_odds_hit, odds_cap=cfg.map_odds_cap, hit_margin=cfg.hit_margin,
+            odds_hit=cfg.map_odds_hit, odds_cap=cfg.map_odds_cap,
         )
 
     def _update(self, layer: Layer, es: State, tick: Int[Array, ""]) -> tuple[Layer, Bool[Array, "n h w"]]:
@@ -600,14 +554,7 @@ class PGFEnv:
         cfg = self.cfg
         n = self.n_pursuers
         reserved = frontier.reserved_cells(self.shape, cfg.res, owned_goals, owned, cfg.lock_radius)
-        if cfg.frontier_map == "observed":
-            # the edge of the searched region: observed cells next to unobserved ones that no ray
-            # has found occupied (the lidar's 10 m reach runs far ahead of the 2 m detection disc,
-            # so the map's own frontier would send agents past unsearched space)
-            search = jp.where(bel.observed, belief.FREE, jp.where(bel.team == belief.OCCUPIED, belief.OCCUPIED, belief.UNKNOWN))
-            front = frontier.frontier_mask(search.astype(jp.int8)) & ~reserved
-        else:
-            front = frontier.frontier_mask(bel.team) & ~reserved
+        front = frontier.frontier_mask(bel.team) & ~reserved
         free = (bel.team == belief.FREE) & ~reserved
         if cfg.min_gain > 0:
             rich = self._rich(bel, age)
@@ -658,54 +605,10 @@ class PGFEnv:
                 self.env.cfg.pursuer_v_max, cfg.w_angle, cfg.suppression, cfg.lock_radius,
                 frontier=cand, assigner=cfg.assigner,
             )
-        if cfg.allocator == "ring":
-            return self._ring(bel, cand, xy, requesting, locked_goals, locked)
-        if cfg.allocator == "lanes":
-            return self._lanes(cand, xy, requesting, locked_goals)
         # greedy: every requester takes its nearest candidate cell, no coordination
         nearest, any_left = self._nearest(jp.broadcast_to(cand, (xy.shape[0], *self.shape)), xy)
         got = requesting & any_left
         return jp.where(got[:, None], nearest, locked_goals), got
-
-    def _ring(self, bel, cand, xy, requesting, locked_goals, locked):
-        """Herding goals (`allocator="ring"`): one focus for the whole team, the candidate cell nearest
-        the team's centroid, and N goals around it on a circle of `ring_radius`, 360/N deg apart
-        starting on the centroid's side, each moved to the centre of the nearest cell no ray found
-        occupied (inside the arena). Every agent is matched to one goal by an exact assignment on
-        distance, a locked agent from its own goal (so it keeps the place it is heading for) and a
-        requester from its position; requesters get theirs when any candidate exists."""
-        cfg = self.cfg
-        n = xy.shape[0]
-        centroid = jp.mean(xy, axis=0)
-        focus, any_cand = self._nearest(cand[None], centroid[None])
-        focus, any_cand = focus[0], any_cand[0]
-        side = centroid - focus
-        ang = jp.arctan2(side[1], side[0]) + jp.arange(n) * (2 * math.pi / n)
-        ring = focus[None] + cfg.ring_radius * jp.stack([jp.cos(ang), jp.sin(ang)], axis=-1)
-        room = jp.broadcast_to(bel.team != belief.OCCUPIED, (n, *self.shape))
-        ring, _ = self._nearest(room, ring)
-        held = locked & ~requesting
-        origin = jp.where(held[:, None], locked_goals, xy)
-        cost = jp.linalg.norm(origin[:, None] - ring[None], axis=-1)
-        col = frontier.assign(cost, row_active=requesting | held, method=cfg.assigner)
-        got = requesting & (col >= 0) & any_cand
-        return jp.where(got[:, None], ring[jp.clip(col, 0, n - 1)], locked_goals), got
-
-    def _lanes(self, cand, xy, requesting, locked_goals):
-        """Sweep goals (`allocator="lanes"`): agent i's band is the rows i H / N <= row < (i + 1) H / N; its goal
-        is the nearest candidate cell of its band's lowest candidate column, else (no candidate in its band)
-        its nearest candidate anywhere; requesters get theirs when any candidate exists."""
-        n = xy.shape[0]
-        h, w = self.shape
-        band = jp.minimum(jp.arange(h) * n // h, n - 1)
-        mine = cand[None] & (band[None, :, None] == jp.arange(n)[:, None, None])
-        col = jp.arange(w)[None, None, :]
-        first = jp.min(jp.where(mine, col, w), axis=(1, 2))
-        edge, in_band = self._nearest(mine & (col == first[:, None, None]), xy)
-        anywhere, any_cand = self._nearest(jp.broadcast_to(cand, (n, h, w)), xy)
-        got = requesting & any_cand
-        goal = jp.where(in_band[:, None], edge, anywhere)
-        return jp.where(got[:, None], goal, locked_goals), got
 
     def _nearest(self, cand: Bool[Array, "n h w"], xy: Float[Array, "n 2"]):
         """Per agent, the centre of its nearest `cand` cell, and whether it has any."""
