@@ -3,6 +3,7 @@
     python render/export_video.py --size 20 --seed 0 --out episode.mp4
     python render/export_video.py --size 20 --seed 0 --camera both --out episode_both.mp4
     python render/export_video.py --size 10 --episodes 16 --steps 200 --out grid.mp4
+    python render/export_video.py --size 20 --checkpoint checkpoints/pgf_mappo --layer current --out docs/media/capture.gif
     python render/export_video.py --size 20 --seed 0 --steps 32 --out frame.png   # frame only
     python render/export_video.py --size 20 --seed 0 --steps 32 --out egl.png --compare cpu.png
 
@@ -21,13 +22,14 @@ import sys
 import time
 from pathlib import Path
 
-from pgf_mjx import xla_flags
+from pgf_mjx import cli, xla_flags
 from pgf_mjx.sim.layout import FAMILIES  # numpy and scipy only: safe before the GL backend is chosen
 
 
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--checkpoint", default=None, help="trained policy folder (e.g. checkpoints/pgf_mappo); replaces --controller")
+    cli.add_layer_flag(p)
     p.add_argument("--controller", default="pid", choices=["search", "pid"],
                    help="scripted controller when no checkpoint is given (pid needs the guidance layer)")
     p.add_argument("--size", type=int, default=20, choices=[10, 15, 20], help="arena side, metres")
@@ -53,15 +55,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--antialias", action="store_true", help="4x multisampling (slower in software GL)")
     p.add_argument("--shadows", action="store_true", help="MuJoCo shadows and reflections (slower)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    p.add_argument("--out", default="episode.mp4", help=".mp4 video, or .png for one frame")
+    p.add_argument("--out", default="episode.mp4", help=".mp4 video, .gif (256 px, 32 colours), or .png for one frame")
     return p
 
 
 def check_args(args: argparse.Namespace) -> None:
     """Bad input fails before anything compiles, saying what to change."""
     suffix = Path(args.out).suffix.lower()
-    if suffix not in (".mp4", ".png"):
-        raise ValueError(f"--out must end in .mp4 (video) or .png (one frame), got {args.out}")
+    if suffix not in (".mp4", ".gif", ".png"):
+        raise ValueError(f"--out must end in .mp4 (video), .gif (a 256 px, 32-colour clip) or .png (one frame), got {args.out}")
     if args.episodes < 1:
         raise ValueError(f"--episodes must be >= 1, got {args.episodes}")
     if args.episodes > 1 and (suffix != ".mp4" or args.camera != "top"):
@@ -96,7 +98,7 @@ def main(argv: list[str] | None = None) -> None:
 
     env = render.episode_env(args.size, args.layout, args.family)
     try:
-        rollout_env, policy = render.make_policy(env, args.controller, args.checkpoint)
+        rollout_env, policy = render.make_policy(env, args.controller, args.checkpoint, args.layer)
         overlays = render.Overlays(
             fov=not args.no_fov, lidar=not args.no_lidar, trails=not args.no_trails,
             trail_steps=args.trail_steps,

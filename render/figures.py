@@ -17,13 +17,14 @@ import argparse
 import sys
 from pathlib import Path
 
-from pgf_mjx import xla_flags
+from pgf_mjx import cli, xla_flags
 from pgf_mjx.sim.layout import FAMILIES  # numpy and scipy only: safe before the GL backend is chosen
 
 
 def main(argv: list[str] | None = None) -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--checkpoint", default=None, help="trained policy folder (e.g. checkpoints/pgf_mappo); replaces --controller")
+    cli.add_layer_flag(p)
     p.add_argument("--controller", default="pid", choices=["search", "pid"])
     p.add_argument("--size", type=int, default=20, choices=[10, 15, 20], help="arena side, metres")
     p.add_argument("--layout", type=int, default=0, help="evaluation layout index (15/20 m arenas)")
@@ -47,7 +48,7 @@ def main(argv: list[str] | None = None) -> None:
 
     env = render.episode_env(args.size, args.layout, args.family)
     try:
-        rollout_env, policy = render.make_policy(env, args.controller, args.checkpoint)
+        rollout_env, policy = render.make_policy(env, args.controller, args.checkpoint, args.layer)
         trace = render.record(rollout_env, policy, jax.random.PRNGKey(args.seed), args.steps)
     except (ValueError, RuntimeError) as err:
         raise SystemExit(f"figures: {err}")

@@ -248,6 +248,23 @@ def test_video_frame_count_read_back(backend, train_env, trace, tmp_path):
     assert np.abs(frames[0].astype(int) - first.astype(int)).mean() < 12  # lossy, but the same picture
 
 
+def test_gif_is_small_one_palette_and_loops(tmp_path):
+    from PIL import Image
+
+    rng = np.random.default_rng(0)
+    frames = [rng.integers(0, 255, (120, 160, 3), dtype=np.uint8) for _ in range(5)]
+    n = render.write_gif(tmp_path / "clip.gif", iter(frames), fps=10, width=64, colours=8)
+    with Image.open(tmp_path / "clip.gif") as im:
+        assert (n, im.n_frames, im.size, im.info["loop"], im.info["duration"]) == (5, 5, (64, 48), 0, 100)
+        for i in range(im.n_frames):
+            im.seek(i)
+            assert len(im.convert("RGB").getcolors(1 << 16)) <= 8
+    with pytest.raises(ValueError, match="must end in .gif"):
+        render.write_gif(tmp_path / "clip.mp4", iter(frames))
+    with pytest.raises(ValueError, match="no frames"):
+        render.write_gif(tmp_path / "empty.gif", iter([]))
+
+
 def test_grid_tiles_episodes(plain, trace):
     batched = jax.tree.map(lambda a: np.stack([a, a, a]), trace)
     assert batched.batch_size == 3
@@ -333,7 +350,7 @@ def test_cli_frame_and_errors(backend, tmp_path):
     cli = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(cli)
     with pytest.raises(SystemExit, match="must end in"):
-        cli.main(["--out", str(tmp_path / "x.gif")])
+        cli.main(["--out", str(tmp_path / "x.avi")])
     with pytest.raises(SystemExit, match="layout must be 0"):
         cli.main(["--size", "10", "--layout", "2"])
     with pytest.raises(SystemExit, match="--family boulders needs --size 15 or 20"):
@@ -342,3 +359,6 @@ def test_cli_frame_and_errors(backend, tmp_path):
         cli.main(["--episodes", "4", "--camera", "chase"])
     with pytest.raises(SystemExit, match="no policy in"):
         cli.main(["--size", "10", "--checkpoint", str(tmp_path / "nope"), "--out", str(tmp_path / "f.png")])
+    committed = str(Path(__file__).resolve().parent.parent / "checkpoints" / "pgf_mappo")
+    with pytest.raises(SystemExit, match="pass --layer current"):  # a policy of an earlier layer, not asked for
+        cli.main(["--size", "10", "--checkpoint", committed, "--out", str(tmp_path / "f.png")])

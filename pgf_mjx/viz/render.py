@@ -374,7 +374,8 @@ def episode_env(size: int, layout_index: int = 0, family: str = "dense") -> Any:
     return PursuitEnv(arena_config(size, n_layouts=1, layout_family=family), layouts=layouts)
 
 
-def make_policy(env: Any, controller: str = "search", checkpoint: str | os.PathLike | None = None) -> tuple[Any, Policy]:
+def make_policy(env: Any, controller: str = "search", checkpoint: str | os.PathLike | None = None,
+                layer: str | None = None) -> tuple[Any, Policy]:
     """The env to roll out and the policy of a named controller, for the CLIs.
 
     Args:
@@ -384,6 +385,7 @@ def make_policy(env: Any, controller: str = "search", checkpoint: str | os.PathL
       checkpoint: a trained policy folder (policy.msgpack + policy.json, e.g. checkpoints/pgf_mappo);
         given, it replaces `controller` and runs on the guidance layer with the switches it was
         trained with (deterministic actions, `checkpoint.PolicyDriver`).
+      layer: "current" runs a policy of an earlier guidance layer on today's (`--layer current`).
 
     Returns:
       (rollout env, policy): the rollout env is `env`, or the guidance-layer env wrapping it.
@@ -400,7 +402,7 @@ def make_policy(env: Any, controller: str = "search", checkpoint: str | os.PathL
             policy = ckpt.load_policy(checkpoint)
         except FileNotFoundError as err:
             raise ValueError(str(err)) from err
-        pgf_env = pgf.PGFEnv(env, pgf.make_pgf_config(**policy.pgf_switches))
+        pgf_env = pgf.PGFEnv(env, pgf.make_pgf_config(**policy.layer_switches(layer == "current")))
         driver = ckpt.PolicyDriver(pgf_env, policy)
         return driver, driver.act
     if controller == "search":
@@ -840,6 +842,35 @@ def write_video(path: str | os.PathLike, frames: Iterable[np.ndarray], fps: floa
     return count
 
 
+def write_gif(path: str | os.PathLike, frames: Iterable[np.ndarray], fps: float = 10.0, width: int = 256,
+              colours: int = 32) -> int:
+    """Writes frames as a looping animated GIF, each scaled to `width` pixels and drawn from one
+    palette of `colours` colours (a README-sized file), and returns how many it wrote."""
+    path = Path(path)
+    if path.suffix.lower() != ".gif":
+        raise ValueError(f"GIF path must end in .gif, got {path}")
+    if not fps > 0 or width < 16 or not 2 <= colours <= 256:
+        raise ValueError(f"fps must be > 0, width >= 16 and colours in [2, 256], got {fps}, {width}, {colours}")
+    from PIL import Image
+
+    images = []
+    for image in frames:
+        im = Image.fromarray(np.asarray(image))
+        images.append(im.resize((width, max(1, round(im.height * width / im.width))), Image.LANCZOS))
+    if not images:
+        raise ValueError("no frames to write")
+    # one palette for the whole clip, from a strip of frames across it: no flicker between frames
+    sample = Image.new("RGB", (width, images[0].height * min(8, len(images))))
+    for i, im in enumerate(images[:: max(1, len(images) // 8)][:8]):
+        sample.paste(im, (0, i * im.height))
+    palette = sample.quantize(colours, method=Image.Quantize.MEDIANCUT)
+    quantized = [im.quantize(palette=palette, dither=Image.Dither.NONE) for im in images]
+    path.parent.mkdir(parents=True, exist_ok=True)
+    quantized[0].save(path, save_all=True, append_images=quantized[1:], duration=round(1000 / fps), loop=0,
+                      optimize=True)
+    return len(quantized)
+
+
 def export_episode(
     renderer: EpisodeRenderer,
     trace: Trace,
@@ -848,13 +879,15 @@ def export_episode(
     fps: float = 10.0,
     show_progress: bool = True,
 ) -> int:
-    """Writes one episode (steps 0..length) as an mp4 and returns its frame count."""
+    """Writes one episode (steps 0..length) as an mp4, or a .gif (`write_gif`), and returns its frame count."""
     if camera not in CAMERAS:
         raise ValueError(f"camera must be one of {CAMERAS}, got {camera!r}")
     total = trace.length() + 1
     frames = renderer.frames(trace, camera)
     if show_progress:
         frames = progress(frames, total, desc=f"rendering {Path(path).name}")
+    if Path(path).suffix.lower() == ".gif":
+        return write_gif(path, frames, fps)
     return write_video(path, frames, fps)
 
 
