@@ -3,10 +3,10 @@ seen and lost (the target was detected at least once, then escaped) and never se
 ever had it in its field of view), with the pursuer-target distances that explain the split.
 
     python -m research.anatomy --method pid --size 15 --episodes 64 --layout-set dev --seed 11
-    python -m research.anatomy --method pgf_mappo --checkpoints checkpoints/ft20 --size 15 --layout-set dev
-    python -m research.anatomy --method pgf_mappo --checkpoints checkpoints/ft20 --size 20 --guidance   # A* vs straight line
-    python -m research.anatomy --method pgf_mappo --checkpoints checkpoints/ft20 --size 20 --evader-range 3   # a what-if
-    python -m research.anatomy --method pid --size 20 --pgf allocator=ring   # a layer switch (dev layouts)
+    python -m research.anatomy --method pgf_mappo --checkpoints checkpoints/chunk2/los --layer current --size 15 --layout-set dev
+    python -m research.anatomy --method pgf_mappo --checkpoints checkpoints/chunk2/los --layer current --size 20 --guidance   # A* vs straight line
+    python -m research.anatomy --method pgf_mappo --checkpoints checkpoints/chunk2/los --layer current --size 20 --evader-range 3   # a what-if
+    python -m research.anatomy --method pid --size 20 --pgf allocator=greedy   # a layer switch (dev layouts)
 
 Per episode (until it ends; each figure is read from the state after a step, so the spawn state
 itself is not counted): the first step the target is visible (-1: never), the steps it is visible,
@@ -145,7 +145,7 @@ def summary(episodes: list[dict]) -> list[dict]:
 
 
 def setup(method: str, checkpoints: str = "checkpoints", policies: dict[str, str] | None = None,
-          switches: dict | None = None):
+          switches: dict | None = None, layer: str | None = None):
     """(PGF switches, policy or None) of one method (a name of `evaluate.METHODS`, or of
     `policies`), with `switches` set over its own and the merge checked (`evaluate.setup_methods`); an
     unknown name, "all", a missing checkpoint or a merge the layer refuses is a ValueError / FileNotFoundError."""
@@ -154,10 +154,10 @@ def setup(method: str, checkpoints: str = "checkpoints", policies: dict[str, str
     names = evaluate.resolve([method], policies or {})
     if len(names) != 1:
         raise ValueError(f"anatomy runs one method at a time, got {method!r}")
-    return evaluate.setup_methods(names, checkpoints, policies or {}, {names[0]: switches or {}})[names[0]]
+    return evaluate.setup_methods(names, checkpoints, policies or {}, {names[0]: switches or {}}, layer)[names[0]]
 
 
-def astar_methods(checkpoints: str = "checkpoints") -> list[str]:
+def astar_methods(checkpoints: str = "checkpoints", layer: str | None = None) -> list[str]:
     """The methods of `evaluate.METHODS` whose layer runs A* guidance, by their policies in
     `checkpoints` (PID always; a method without a policy there is left out)."""
     from pgf_mjx.eval import evaluate
@@ -165,7 +165,7 @@ def astar_methods(checkpoints: str = "checkpoints") -> list[str]:
     names = []
     for name in evaluate.METHODS:
         try:
-            switches, _ = evaluate.method_setup(name, checkpoints, {})
+            switches, _ = evaluate.method_setup(name, checkpoints, {}, layer)
         except (FileNotFoundError, ValueError):  # no policy there, or one that does not load
             continue
         if switches.get("guidance", "astar") == "astar":
@@ -175,9 +175,9 @@ def astar_methods(checkpoints: str = "checkpoints") -> list[str]:
 
 def run(method: str, size: int, episodes: int, layouts: int = 50, steps: int = 512, seed: int = 0,
         layout_set: str = "dev", checkpoints: str = "checkpoints", policies: dict[str, str] | None = None,
-        family: str = "dense") -> tuple[list[dict], str]:
+        family: str = "dense", layer: str | None = None) -> tuple[list[dict], str]:
     """(per-episode anatomy, hash of the starts as `evaluate` reports it) of one method."""
-    return run_setup(setup(method, checkpoints, policies), size, episodes, layouts, steps, seed, layout_set,
+    return run_setup(setup(method, checkpoints, policies, layer=layer), size, episodes, layouts, steps, seed, layout_set,
                      family=family)[:2]
 
 
@@ -216,39 +216,30 @@ def main(argv=None) -> None:
     xla_flags.set_defaults()  # first: JAX reads XLA_FLAGS once, when a check below may already start it
     from pgf_mjx import cli
     from pgf_mjx.eval import evaluate
-    from pgf_mjx.sim.layout import FAMILIES
 
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--method", default="pid", help=f"one of: {', '.join(evaluate.METHODS)} (or a --policy NAME)")
-    p.add_argument("--size", type=int, default=15, choices=[10, 15, 20])
-    p.add_argument("--episodes", type=int, default=64)
-    p.add_argument("--layouts", type=int, default=50)
-    p.add_argument("--steps", type=int, default=512, help="T_max")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--layout-set", default="dev", choices=["dev", "eval"])
-    p.add_argument("--family", default="dense", choices=list(FAMILIES),
-                   help="15/20 m layout family (pgf_mjx.sim.layout.FAMILIES)")
-    p.add_argument("--checkpoints", default="checkpoints")
-    p.add_argument("--policy", action="append", default=[], metavar="NAME=DIR")
+    cli.add_episode_flags(p, size=15, episodes=64, layout_set="dev")
+    cli.add_policy_flags(p)
     p.add_argument("--guidance", action="store_true",
                    help="also: how far the A* guidance is from the straight line (methods with A* guidance)")
     p.add_argument("--evader-range", type=float, default=None, metavar="M",
                    help="what-if: the evader perceives pursuers at M m instead of the frozen 4 m (a diagnostic)")
     p.add_argument("--pgf", action="append", default=[], metavar="KEY=VALUE",
-                   help="a PGF layer switch over the method's own, as evaluate's --switch (e.g. allocator=ring)")
+                   help="a PGF layer switch over the method's own, as evaluate's --switch (e.g. allocator=greedy)")
     p.add_argument("--out", default=None, help="a JSON file for the per-episode records and the summary")
     args = p.parse_args(argv)
     policies = evaluate.parse_policies(p, args.policy)
     try:
         check_evader_range(args.evader_range)
         evaluate.check_family(args.family, [args.size], "--size")
-        switches, policy = setup(args.method, args.checkpoints, policies, cli.pgf_overrides(p, args.pgf))
+        switches, policy = setup(args.method, args.checkpoints, policies, cli.pgf_overrides(p, args.pgf), args.layer)
     except (ValueError, FileNotFoundError) as e:
         p.error(str(e))
     if args.guidance and switches.get("guidance", "astar") != "astar":
         p.error(f"--guidance compares A* with the straight line; {args.method} runs guidance "
                 f"{switches['guidance']!r}: choose a method with A* guidance "
-                f"({', '.join(astar_methods(args.checkpoints))})")
+                f"({', '.join(astar_methods(args.checkpoints, args.layer))})")
     episodes, starts, guide = run_setup((switches, policy), args.size, args.episodes, args.layouts, args.steps, args.seed,
                                         args.layout_set, guidance=args.guidance, family=args.family,
                                         evader_range=args.evader_range)

@@ -20,10 +20,11 @@ import csv
 import time
 from pathlib import Path
 
-from pgf_mjx import xla_flags
+from pgf_mjx import cli, xla_flags
 
 
-def latency(size: int, method: str, steps: int, checkpoints: str = "checkpoints", seed: int = 0) -> dict:
+def latency(size: int, method: str, steps: int, checkpoints: str = "checkpoints", seed: int = 0,
+            layer: str | None = None) -> dict:
     """Per-step wall times (ms) of one arena driven by `method`."""
     import jax
     import numpy as np
@@ -32,7 +33,7 @@ def latency(size: int, method: str, steps: int, checkpoints: str = "checkpoints"
     from pgf_mjx.learn import mappo
     from pgf_mjx.guidance import pid
 
-    switches, policy = evaluate.method_setup(method, checkpoints, {})
+    switches, policy = evaluate.method_setup(method, checkpoints, {}, layer)
     pe = rule_eval.make_envs(size, 4, switches)
     lay, pose = rule_eval.starts(pe, 1, seed)
     s = jax.jit(pe.reset_to)(lay[0], pose[0], jax.random.PRNGKey(seed + 1))
@@ -102,7 +103,7 @@ def main(argv=None) -> None:
     p.add_argument("--methods", nargs="+", default=["all"])
     p.add_argument("--sizes", type=int, nargs="+", default=[10, 15, 20], choices=[10, 15, 20])
     p.add_argument("--steps", type=int, default=60, help="timed steps per method and size")
-    p.add_argument("--checkpoints", default="checkpoints")
+    cli.add_policy_flags(p)
     p.add_argument("--out", default="results/eval")
     p.add_argument("--plot", metavar="FOLDER", default=None, help="only draw compute_time.png from FOLDER's CSVs")
     args = p.parse_args(argv)
@@ -124,7 +125,7 @@ def main(argv=None) -> None:
     rows = []
     for size in args.sizes:
         for m in methods:
-            rows.append(latency(size, m, args.steps, args.checkpoints))
+            rows.append(latency(size, m, args.steps, args.checkpoints, layer=args.layer))
             with open(path, "w", newline="") as f:
                 w = csv.DictWriter(f, list(rows[0]))
                 w.writeheader()

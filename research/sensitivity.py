@@ -2,7 +2,7 @@
 
     python -m research.sensitivity --method pid --size 20 --nudge 1e-6 1e-3 --out results/screens/heading_nudge_pid_20
     python -m research.sensitivity --method pid --size 20 --tf32 --out results/screens/tf32_pid_20   # TF32-rounded products
-    python -m research.sensitivity --method pgf_mappo --checkpoints checkpoints/ft20 --size 20 --nudge 1e-6 --out /tmp/nudge
+    python -m research.sensitivity --method pgf_mappo --checkpoints checkpoints/chunk2/los --layer current --size 20 --nudge 1e-6 --out /tmp/nudge
 
 Runs the method on `evaluate`'s starts (same layouts, spawns, evader keys and --seed; the same
 --layout-set and --family choices) once as they are and once per NUDGE with every pursuer's start
@@ -30,7 +30,7 @@ from pathlib import Path
 
 from jaxtyping import Array, Float
 
-from pgf_mjx import xla_flags
+from pgf_mjx import cli, xla_flags
 
 
 def nudge_headings(pose: Float[Array, "e r 3"], radians: float) -> Float[Array, "e r 3"]:
@@ -237,19 +237,11 @@ def _is_float(text: str) -> bool:
 def main(argv=None) -> None:
     xla_flags.set_defaults()  # first: JAX reads XLA_FLAGS once, when a check below may already start it
     from pgf_mjx.eval import evaluate, rule_eval
-    from pgf_mjx.sim.layout import FAMILIES
 
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--method", default="pid", help=f"one of: {', '.join(evaluate.METHODS)} (or a --policy NAME)")
-    p.add_argument("--size", type=int, default=20, choices=[10, 15, 20])
-    p.add_argument("--episodes", type=int, default=200)
-    p.add_argument("--layouts", type=int, default=50)
-    p.add_argument("--steps", type=int, default=512, help="T_max")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--layout-set", default="eval", choices=["eval", "dev"])
-    p.add_argument("--family", default="dense", choices=list(FAMILIES))
-    p.add_argument("--checkpoints", default="checkpoints")
-    p.add_argument("--policy", action="append", default=[], metavar="NAME=DIR")
+    cli.add_episode_flags(p, size=20)
+    cli.add_policy_flags(p)
     p.add_argument("--nudge", type=float, nargs="*", default=[], metavar="RAD",
                    help="heading turns in radians, each run beside the un-nudged starts (e.g. 1e-6 1e-3 -0.001)")
     p.add_argument("--tf32", nargs="?", const="all", default=None, choices=list(TF32_SCOPES), metavar="SCOPE",
@@ -269,7 +261,7 @@ def main(argv=None) -> None:
     try:
         (method,) = evaluate.resolve([args.method], policies)
         evaluate.check_family(args.family, [args.size], "--size")
-        setup = evaluate.method_setup(method, args.checkpoints, policies)
+        setup = evaluate.method_setup(method, args.checkpoints, policies, args.layer)
     except (ValueError, FileNotFoundError) as e:
         p.error(str(e))
     meta = rule_eval.device_meta()

@@ -76,7 +76,7 @@ def test_cli_bad_arguments_are_errors_before_anything_compiles(capsys):
         anatomy.main(["--method", "pid", "--pgf", "allocator=nope"])
     assert "allocator must be one of" in capsys.readouterr().err
     with pytest.raises(SystemExit):  # checked together with the policy's own switches (guidance=euclidean)
-        anatomy.main(["--method", "euclidean", "--pgf", "line_of_sight=true"])
+        anatomy.main(["--method", "euclidean", "--layer", "current", "--pgf", "line_of_sight=true"])
     assert "needs guidance='astar'" in capsys.readouterr().err
 
 
@@ -162,7 +162,7 @@ def test_guidance_step_reads_the_line_to_the_subgoal():
 
 def test_guidance_needs_a_method_with_astar_guidance(capsys, tmp_path):
     with pytest.raises(SystemExit):
-        anatomy.main(["--method", "euclidean", "--guidance"])
+        anatomy.main(["--method", "euclidean", "--layer", "current", "--guidance"])
     # the list comes from the policies' own switches: Euclidean and Vanilla run other guidance
     assert "choose a method with A* guidance (pid, no_suppression, pgf_mappo)" in capsys.readouterr().err
     assert anatomy.astar_methods(str(tmp_path)) == ["pid"]  # no policies there: the rule-based controller only

@@ -10,7 +10,7 @@ import pgf_mjx
 
 PACKAGE = Path(pgf_mjx.__file__).resolve().parent
 # rank of each part of the package: a module may import its own part and any of lower rank
-RANKS = {"xla_flags": 0, "sim": 1, "guidance": 2, "cli": 3, "learn": 3, "eval": 4, "viz": 4,
+RANKS = {"xla_flags": 0, "methods": 0, "sim": 1, "guidance": 2, "cli": 3, "learn": 3, "eval": 4, "viz": 4,
          "demo": 5, "evaluate": 5, "bench": 5}
 
 

@@ -11,8 +11,8 @@ from pgf_mjx.learn import checkpoint
 from pgf_mjx.eval import evaluate
 
 ROOT = Path(__file__).resolve().parents[1]
-# Table I's policies (checkpoints/METHOD), the 20x20 fine-tunes (checkpoints/ft20/METHOD) and the 20x20
-# fine-tune with the line-of-sight shortcut (checkpoints/ft20/los/METHOD), and second 20x20 chunks (checkpoints/chunk2)
+# Table I's policies (checkpoints/METHOD) and the 20x20 fine-tunes (checkpoints/chunk2/, PGF-MAPPO's with the
+# line-of-sight shortcut in checkpoints/chunk2/los/)
 COMMITTED = sorted(p.parent.relative_to(ROOT / "checkpoints").as_posix() for p in (ROOT / "checkpoints").rglob("policy.json"))
 
 
@@ -32,10 +32,12 @@ def test_committed_checkpoint_loads_and_its_runtime_step_equals_policy_step(name
     methods = [m for m, spec in evaluate.METHODS.items() if spec.checkpoint == base and not spec.switches]
     assert methods, f"checkpoints/{name}: no method of evaluate.METHODS uses a policy named {base}"
     from pgf_mjx.learn import mappo
+    from pgf_mjx.methods import TRAINED
 
-    for m in methods:  # the policy's training switches are the method's (pgf_mjx.learn.mappo.METHODS), but for
-        # the map switches a fine-tune may set (ft20/los: line_of_sight), which the policy file then records
-        want = mappo.make_train_config("table1", method=m).pgf_switches if m in mappo.METHODS else None
+    for m in methods:  # the policy's training switches are the method's (pgf_mjx.methods.METHODS), but for
+        # the map switches a fine-tune may set (chunk2/los: line_of_sight), which the policy file then records
+        layer = mappo.make_training("table1", method=m)[0].cfg if m in TRAINED else None
+        want = {k: getattr(layer, k) for k in mappo.PGF_SWITCHES} if layer is not None else None
         if want is not None:
             if "los" in name.split("/")[:-1]:  # ft20/los/, chunk2/los/
                 want = {**want, "line_of_sight": True}
@@ -58,13 +60,14 @@ def test_dense_fine_tunes_trained_away_from_the_dev_and_evaluation_layouts():
 
     dense = 0
     for name in COMMITTED:
-        cfg = json.loads((ROOT / "checkpoints" / name / "policy.json").read_text())["config"]
-        if cfg.get("train_arena", 10) == 10:
+        env = json.loads((ROOT / "checkpoints" / name / "policy.json").read_text())["env_config"]
+        if env["arena_size"] == 10:
             continue
         dense += 1
-        first, n = cfg["train_layout_seed"], cfg["train_layouts"]
+        assert env["layout_set"] == "dev", name
+        first, n = env["layout_seed"], env["n_layouts"]
         assert 50 <= first and first + n <= layout.EVAL_SEED_OFFSET, (name, first, n)
-    assert dense == sum(name.startswith(("ft20/", "chunk2/")) for name in COMMITTED)
+    assert dense == sum(name.startswith("chunk2/") for name in COMMITTED) > 0
 
 
 def test_unknown_method_is_an_error_listing_the_methods():
@@ -76,7 +79,7 @@ def test_unknown_method_is_an_error_listing_the_methods():
 def test_evaluation_is_deterministic_and_shares_starts():
     """PGF-MAPPO and the same checkpoint as an extra row: one compiled rollout, the same starts and
     keys, so identical outcomes; a second evaluation with the same seed repeats them exactly."""
-    kw = dict(sizes=[10], episodes=3, layouts=4, steps=24, seed=3,
+    kw = dict(sizes=[10], episodes=3, layouts=4, steps=24, seed=3, layer="current",
               policies={"again": str(ROOT / "checkpoints" / "pgf_mappo")})
     rows, records = evaluate.evaluate(["pgf_mappo", "again"], **kw)
     assert [r["method"] for r in rows] == ["pgf_mappo", "again"]
@@ -122,7 +125,8 @@ def test_switches_are_set_over_a_methods_own(monkeypatch):
     assert own["guidance"] == "astar" and own.get("suppression", True)
     rows, _ = evaluate.evaluate(["pid", "pgf_mappo", "no_suppression", "swapped"], sizes=[10], episodes=2, layouts=1,
                                 steps=8, policies={"swapped": str(ROOT / "checkpoints" / "pgf_mappo")},
-                                switches={"swapped": {"guidance": "euclidean"}, "no_suppression": {"w_angle": 1.0}})
+                                switches={"swapped": {"guidance": "euclidean"}, "no_suppression": {"w_angle": 1.0}},
+                                layer="current")
     assert [r["method"] for r in rows] == ["pid", "pgf_mappo", "no_suppression", "swapped"]
     assert seen == [{}, own, {**own, "suppression": False, "w_angle": 1.0}, {**own, "guidance": "euclidean"}]
     assert [r["switches"] for r in rows] == seen  # the rows say which switches ran
@@ -137,8 +141,11 @@ def test_switches_are_set_over_a_methods_own(monkeypatch):
     (["--switch", "pgf_mappo:guidance=euclidean"], "give --out"),
     (["--methods", "pid", "--switch", "pgf_mappo:guidance=euclidean", "--out", "x"], "not among the methods pid"),
     # a switch valid alone, invalid over the policy's own (line_of_sight needs A* guidance): refused before any run
-    (["--methods", "los", "--policy", f"los={ROOT / 'checkpoints/chunk2/los/pgf_mappo'}",
+    (["--methods", "los", "--policy", f"los={ROOT / 'checkpoints/chunk2/los/pgf_mappo'}", "--layer", "current",
       "--switch", "los:guidance=euclidean", "--out", "x"], "los runs the switches"),
+    # a policy of an earlier guidance layer runs on today's only when asked
+    (["--methods", "pgf_mappo", "--out", "x"], "trained on an earlier guidance layer (layer: earlier in policy.json); "
+                                               "pass --layer current"),
     (["--methods", "x", "--policy", "x=no/such/policy", "--out", "x"], "no policy in no/such/policy"),
 ])
 def test_bad_switch_is_a_clear_error(argv, says, monkeypatch, capsys):
@@ -168,7 +175,7 @@ def test_dev_layout_set_gives_other_dense_layouts_than_evaluation(tmp_path, monk
         raise AssertionError("evaluated: --checkpoints without --out must be refused first")
 
     monkeypatch.setattr(evaluate, "evaluate", ran)
-    for argv in (["--checkpoints", "checkpoints/ft20"], ["--policy", "pgf_mappo=checkpoints/ft20/pgf_mappo"]):
+    for argv in (["--checkpoints", "checkpoints/chunk2/los"], ["--policy", "pgf_mappo=checkpoints/chunk2/los/pgf_mappo"]):
         with pytest.raises(SystemExit):  # other policies never land in results/eval by default
             evaluate.main(argv + ["--methods", "pid"])
         assert "give --out" in capsys.readouterr().err
@@ -195,7 +202,8 @@ def test_boulders_family_runs_on_its_own_layouts_and_never_lands_in_table_one(tm
 
     calls = []
 
-    def ran(methods, sizes, episodes, layouts, steps, seed, checkpoints, policies, on_row, layout_set, switches, family):
+    def ran(methods, sizes, episodes, layouts, steps, seed, checkpoints, policies, on_row, layout_set, switches, family,
+            layer, setups):
         calls.append(family)
         on_row({"method": "pid", "label": "PID (Rule)", "size": 15, **rule_eval.summarise([True, False], [10, 512], [0, 1]),
                 "paper_sr": None, "paper_steps": None, "starts": "s", "episodes_digest": "d", "compile_s": 1.0, "run_s": 2.0,
@@ -207,7 +215,7 @@ def test_boulders_family_runs_on_its_own_layouts_and_never_lands_in_table_one(tm
     with pytest.raises(SystemExit):
         evaluate.main(["--methods", "pid", "--family", "boulders"])  # default sizes hold 10
     assert "drop 10 from --sizes" in capsys.readouterr().err and not calls
-    for argv, says in ((["--checkpoints", "checkpoints/ft20"], "results/eval_boulders, holds Table I's policies"),
+    for argv, says in ((["--checkpoints", "checkpoints/chunk2/los"], "results/eval_boulders, holds Table I's policies"),
                        (["--merge", "a", "b"], "drop --family boulders")):
         with pytest.raises(SystemExit):  # the committed boulders table is never overwritten by other policies
             evaluate.main(argv + ["--methods", "pid", "--sizes", "15", "--family", "boulders"])

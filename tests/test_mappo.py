@@ -14,8 +14,13 @@ import jax.numpy as jp
 import numpy as np
 import pytest
 
+from pgf_mjx import cli
+from pgf_mjx.guidance.pgf import make_pgf_config
 from pgf_mjx.learn import checkpoint, mappo, networks
 from pgf_mjx.learn.fast_env import FastEnv
+from pgf_mjx.sim.base import LearnerEnv
+from pgf_mjx.sim.config import EnvConfig
+from pgf_mjx.sim.env import PursuitEnv
 
 
 def _gae_reference(trunc, term, rewards, values, bootstrap, lam, gamma):
@@ -107,7 +112,7 @@ def test_batchify_ordering_and_the_loss_replays_the_rollout():
     # the rollout: rewards, dones and hidden resets in the same order as the observations
     env = FastEnv(max_steps=5)
     cfg = mappo.make_train_config("smoke", num_envs=b, unroll_length=7, num_minibatches=3)
-    trainer = mappo.Trainer(cfg, env)
+    trainer = mappo.Trainer(env, cfg)
     ts = trainer.init(jax.random.PRNGKey(0))
     carry = trainer.reset(jax.random.PRNGKey(1), ts.stage)
     carry = carry.replace(hidden=jp.ones_like(carry.hidden))
@@ -151,41 +156,75 @@ def test_curriculum_rule():
 
 
 def test_config_errors():
-    with pytest.raises(ValueError, match="unknown TrainConfig key 'num_env'"):
+    with pytest.raises(ValueError, match=r"unknown TrainConfig keys \['num_env'\]"):
         mappo.make_train_config("default", num_env=8)
     with pytest.raises(ValueError, match="unknown preset"):
         mappo.make_train_config("papr")
     with pytest.raises(ValueError, match="5 budgets"):
+        mappo.make_train_config("default", stage_steps=(10, 10))
+    with pytest.raises(ValueError, match="stage_steps takes numbers"):
         mappo.make_train_config("default", stage_steps="10,10")
-    assert mappo.make_train_config("default", {"num_envs": "64", "advance_success": "None"}).num_envs == 64
+    # the command line's values, parsed once (cli.parse_overrides), in each field's type
+    cfg = mappo.make_train_config("default", cli.parse_overrides(["num_envs=64", "advance_success=None", "stage_steps=2e4,2e4,2e4,2e4,4e4"]))
+    assert (cfg.num_envs, cfg.advance_success, cfg.stage_steps) == (64, None, (20000, 20000, 20000, 20000, 40000))
+    assert all(type(b) is int for b in cfg.stage_steps)
+    with pytest.raises(ValueError, match="TrainConfig.num_epochs takes a number"):
+        mappo.make_train_config("default", num_epochs="four")
     with pytest.raises(ValueError, match="num_minibatches"):
-        mappo.Trainer(mappo.make_train_config("smoke", num_envs=5, num_minibatches=4), FastEnv())
-    with pytest.raises(ValueError, match="train_arena must be 10"):
-        mappo.make_train_config("default", train_arena=12)
+        mappo.Trainer(FastEnv(), mappo.make_train_config("smoke", num_envs=5, num_minibatches=4))
+    # the env's own configs check the env. and layer. keys, before anything is built
+    with pytest.raises(ValueError, match="unknown EnvConfig keys"):
+        mappo.make_train_config("default", **{"env.arena": 12})
+    with pytest.raises(ValueError, match="the fixed training layout is 10x10"):
+        mappo.make_train_config("default", **{"env.arena_size": 12, "env.layout_set": "train"})
     with pytest.raises(ValueError, match=r"potential_at must be one of \('cell', 'point'\), got 'centre'"):
-        mappo.make_train_config("default", potential_at="centre")
+        mappo.make_train_config("default", **{"layer.reward.potential_at": "centre"})
     with pytest.raises(ValueError, match="line_of_sight shortcuts the A\\* guidance: it needs guidance='astar', got 'euclidean'"):
-        mappo.make_train_config("default", method="euclidean", line_of_sight=True)
+        mappo.make_train_config("default", method="euclidean", **{"layer.line_of_sight": True})
+    with pytest.raises(ValueError, match="follow the trainer"):
+        mappo.make_train_config("default", **{"layer.reward.gamma": 0.9})
+    with pytest.raises(ValueError, match="env=fast takes no env./layer. settings"):
+        mappo.make_train_config("smoke", **{"layer.guidance": "none"})
+    with pytest.raises(ValueError, match="unknown learned method 'no_suppression'"):
+        mappo.make_train_config("default", method="no_suppression")
+
+
+def test_the_trainer_takes_any_learner_env_and_refuses_others():
+    cfg = mappo.make_train_config("smoke")
+    assert isinstance(FastEnv(), LearnerEnv)
+    with pytest.raises(TypeError, match=r"PursuitEnv is not a LearnerEnv .*observation_size"):
+        mappo.Trainer(PursuitEnv(), cfg)
+    env, cfg = mappo.make_training("default", discount=0.97)
+    assert isinstance(env, LearnerEnv) and env.cfg.reward.gamma == 0.97
+    with pytest.raises(ValueError, match="reward.gamma=0.97 and the learner by discount=0.99"):
+        mappo.Trainer(env, mappo.make_train_config("default"))
+
+
+def test_the_methods_layer_switches_reach_the_training_env():
+    env, _ = mappo.make_training("table1", method="euclidean")
+    assert (env.cfg.guidance, env.cfg.auto_reset, env.cfg.reward.gamma) == ("euclidean", True, 0.99)
+    env, cfg = mappo.make_training("table1", method="mappo_rnd")
+    assert env.cfg.guidance == "none" and cfg.rnd_coef == 0.005
+    env, _ = mappo.make_training("default")
+    assert env.cfg == make_pgf_config(auto_reset=True)  # the paper's layer, unchanged
+    assert env.env.cfg == EnvConfig()  # the fixed 10x10 training map
 
 
 def test_potential_at_reaches_the_reward_of_the_training_env():
-    assert mappo.make_env(mappo.make_train_config("default")).cfg.reward.potential_at == "cell"
-    pe = mappo.make_env(mappo.make_train_config("default", potential_at="point", discount=0.97))
+    assert mappo.make_training("default")[0].cfg.reward.potential_at == "cell"
+    pe, _ = mappo.make_training("default", {"layer.reward.potential_at": "point", "discount": 0.97})
     assert (pe.cfg.reward.potential_at, pe.cfg.reward.gamma) == ("point", 0.97)
-    # a reward setting, not a switch of the policy's layer: saved policies run on the same env
-    assert "potential_at" not in mappo.make_train_config("default", potential_at="point").pgf_switches
 
 
 def test_sighting_and_exposure_reach_the_reward_of_the_training_env():
-    r = mappo.make_env(mappo.make_train_config("default")).cfg.reward
+    r = mappo.make_training("default")[0].cfg.reward
     assert (r.sighting, r.exposure) == (0.0, 0.0)  # off, as the committed policies were trained
-    r = mappo.make_env(mappo.make_train_config("default", {"sighting": "500", "exposure": "-2"})).cfg.reward
+    r = mappo.make_training("default", cli.parse_overrides(["layer.reward.sighting=500", "layer.reward.exposure=-2"]))[0].cfg.reward
     assert (r.sighting, r.exposure) == (500.0, -2.0)
-    assert not {"sighting", "exposure"} & set(mappo.make_train_config("default", sighting=1.0).pgf_switches)
     with pytest.raises(ValueError, match="sighting is a bonus"):
-        mappo.make_train_config("default", sighting=-5.0)
+        mappo.make_train_config("default", **{"layer.reward.sighting": -5.0})
     with pytest.raises(ValueError, match="exposure is a penalty"):
-        mappo.make_train_config("default", exposure=2.0)
+        mappo.make_train_config("default", **{"layer.reward.exposure": 2.0})
 
 
 def test_time_limit_estimate_leaves_out_the_compiling_segment():
@@ -201,27 +240,30 @@ def test_time_limit_estimate_leaves_out_the_compiling_segment():
 def test_dense_training_arena_uses_dev_layouts_only():
     from pgf_mjx.sim import layout
 
-    pe = mappo.make_env(mappo.make_train_config("default", train_arena=15, train_layouts=3))
+    def training_env(**env):
+        return mappo.make_training("default", {f"env.{k}": v for k, v in env.items()})[0]
+
+    pe = training_env(arena_size=15, n_layouts=3)
     assert (pe.env.cfg.arena_size, pe.shape) == (15.0, (60, 60))
     # the dev seeds 0..2, disjoint from the evaluation seeds
     assert tuple(pe.env.bank.seeds) == (0, 1, 2)
     assert all(seed < layout.EVAL_SEED_OFFSET for seed in pe.env.bank.seeds)
     # a fine-tune's bank away from the dev seeds 0..49 that `evaluate --layout-set dev` uses
-    pe = mappo.make_env(mappo.make_train_config("default", train_arena=15, train_layouts=2, train_layout_seed=1000))
+    pe = training_env(arena_size=15, n_layouts=2, layout_seed=1000)
     assert tuple(pe.env.bank.seeds) == (1000, 1001)
+    assert mappo.make_training("default", {"env.arena_size": 20})[0].env.cfg.n_layouts == 64  # the training bank
     # the same seeds in the boulders family: other, larger obstacles
-    boulders = mappo.make_env(mappo.make_train_config("default", train_arena=15, train_layouts=2, train_layout_seed=1000,
-                                                      train_layout_family="boulders"))
+    boulders = training_env(arena_size=15, n_layouts=2, layout_seed=1000, layout_family="boulders")
     assert tuple(boulders.env.bank.seeds) == (1000, 1001) and boulders.env.bank.n_obstacles.tolist() == [8, 8]
     assert boulders.env.bank.radii[:, :8].min() >= 1.0 and pe.env.bank.n_obstacles.tolist() == [20, 20]
-    with pytest.raises(ValueError, match="needs train_arena=15 or 20"):
-        mappo.make_train_config("default", train_layout_family="boulders")
-    with pytest.raises(ValueError, match="train_layout_family must be one of dense, boulders"):
-        mappo.make_train_config("default", train_arena=20, train_layout_family="maze")
-    with pytest.raises(ValueError, match="needs train_arena=15 or 20"):
-        mappo.make_train_config("default", train_layout_seed=5)
+    with pytest.raises(ValueError, match="needs 15 or 20 m layouts"):
+        mappo.make_train_config("default", **{"env.layout_family": "boulders"})
+    with pytest.raises(ValueError, match="layout_family must be one of dense, boulders"):
+        mappo.make_train_config("default", **{"env.arena_size": 20, "env.layout_family": "maze"})
+    with pytest.raises(ValueError, match="only applies to layout_set='dev'"):
+        mappo.make_train_config("default", **{"env.layout_seed": 5})
     with pytest.raises(ValueError, match="stay below the evaluation seeds"):  # caught with the config, before a run starts
-        mappo.make_train_config("default", train_arena=15, train_layouts=2, train_layout_seed=layout.EVAL_SEED_OFFSET - 1)
+        mappo.make_train_config("default", **{"env.arena_size": 15, "env.n_layouts": 2, "env.layout_seed": layout.EVAL_SEED_OFFSET - 1})
     from pgf_mjx.sim.config import arena_config
 
     assert arena_config(15, 2, layout_set="dev", layout_seed=layout.EVAL_SEED_OFFSET - 2).layout_seed == layout.EVAL_SEED_OFFSET - 2
@@ -240,48 +282,47 @@ def smoke_runs(tmp_path_factory):
     full = tmp_path_factory.mktemp("full")
     part = tmp_path_factory.mktemp("part")
     quiet = lambda s: None  # noqa: E731
-    trainer = mappo.Trainer(cfg, FastEnv())
-    s_full = mappo.train(cfg, full, trainer=trainer, progress=quiet)
-    s_part = mappo.train(cfg, part, trainer=trainer, max_updates=40, progress=quiet)
-    s_resumed = mappo.train(cfg, part, resume=True, trainer=trainer, progress=quiet)
+    trainer = mappo.Trainer(FastEnv(), cfg)
+    s_full = mappo.train(trainer.env, cfg, full, trainer=trainer, progress=quiet)
+    s_part = mappo.train(trainer.env, cfg, part, trainer=trainer, max_updates=40, progress=quiet)
+    s_resumed = mappo.train(trainer.env, cfg, part, resume=True, trainer=trainer, progress=quiet)
     return cfg, full, part, (s_full, s_part, s_resumed), trainer
 
 
 def test_init_policy_starts_from_a_saved_policy(smoke_runs):
     cfg, full, *_ = smoke_runs
     saved = checkpoint.load_policy(full)
-    trainer = mappo.Trainer(dataclasses.replace(cfg, init_policy=str(full)), FastEnv())
+    trainer = mappo.Trainer(FastEnv(), dataclasses.replace(cfg, init_policy=str(full)))
     ts = trainer.init(jax.random.PRNGKey(5))
     for a, b in zip(jax.tree.leaves(ts.params), jax.tree.leaves(saved.params)):
         np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
     np.testing.assert_allclose(np.asarray(ts.normalizer.mean), np.asarray(saved.mean))
     np.testing.assert_allclose(np.asarray(ts.normalizer.std), np.asarray(saved.std), rtol=1e-6)
     with pytest.raises(ValueError, match="hidden is 32 there and 16 here"):
-        mappo.Trainer(dataclasses.replace(cfg, init_policy=str(full), hidden=16), FastEnv())
+        mappo.Trainer(FastEnv(), dataclasses.replace(cfg, init_policy=str(full), hidden=16))
     with pytest.raises(FileNotFoundError, match="no policy in"):
-        mappo.Trainer(dataclasses.replace(cfg, init_policy=str(full / "nowhere")), FastEnv())
+        mappo.Trainer(FastEnv(), dataclasses.replace(cfg, init_policy=str(full / "nowhere")))
 
 
 def test_init_policy_must_fit_the_method():
     committed = os.path.join(os.path.dirname(__file__), "..", "checkpoints", "pgf_mappo")
     with pytest.raises(ValueError, match="guidance is astar there and euclidean here"):
-        mappo.Trainer(mappo.make_train_config("table1", method="euclidean", init_policy=committed, map_odds_hit=2))
+        mappo.Trainer(*mappo.make_training("table1", {"layer.map_odds_hit": 2}, method="euclidean", init_policy=committed))
     # the map kind is not the method: a policy trained on sticky maps fine-tunes onto log-odds maps
     policy = checkpoint.load_policy(committed)
     assert "map_odds_hit" not in policy.info["config"]  # saved before the switch existed: trained sticky
-    assert policy.pgf_switches == mappo.make_train_config("table1", method="pgf_mappo").pgf_switches
-    cfg = mappo.make_train_config("table1", {"map_odds_hit": "2"}, method="pgf_mappo", init_policy=committed)
-    assert cfg.pgf_switches["map_odds_hit"] == 2
-    trainer = mappo.Trainer(cfg)
+    assert policy.pgf_switches == {k: getattr(mappo.make_training("table1", method="pgf_mappo")[0].cfg, k)
+                                   for k in mappo.PGF_SWITCHES}
+    trainer = mappo.Trainer(*mappo.make_training("table1", {"layer.map_odds_hit": 2}, method="pgf_mappo", init_policy=committed))
     assert trainer.env.cfg.map_odds_hit == 2 and trainer.start is not None
     # likewise the line-of-sight shortcut of the guidance (the policy's inputs are the same slots)
-    cfg = mappo.make_train_config("table1", {"line_of_sight": "true"}, method="pgf_mappo", init_policy=committed)
-    assert cfg.pgf_switches["line_of_sight"] is True and policy.pgf_switches["line_of_sight"] is False
-    trainer = mappo.Trainer(cfg)
-    assert trainer.env.cfg.line_of_sight and trainer.start is not None
+    trainer = mappo.Trainer(*mappo.make_training("table1", {"layer.line_of_sight": True}, method="pgf_mappo",
+                                                 init_policy=committed))
+    assert trainer.env.cfg.line_of_sight and policy.pgf_switches["line_of_sight"] is False and trainer.start is not None
     # and the allocator whose sub-goals it follows
-    cfg = mappo.make_train_config("table1", {"allocator": "ring"}, method="pgf_mappo", init_policy=committed)
-    assert mappo.Trainer(cfg).env.cfg.allocator == "ring" and policy.pgf_switches["allocator"] == "dfa"
+    trainer = mappo.Trainer(*mappo.make_training("table1", {"layer.allocator": "greedy"}, method="pgf_mappo",
+                                                 init_policy=committed))
+    assert trainer.env.cfg.allocator == "greedy" and policy.pgf_switches["allocator"] == "dfa"
 
 
 def _rows(run_dir):
@@ -349,8 +390,8 @@ def test_checkpoint_errors(smoke_runs, tmp_path):
     shutil.copytree(full / "resume", older / "resume")
     meta_path = older / "resume" / "meta.json"
     saved = json.loads(meta_path.read_text())
-    assert saved["config"]["train_layout_family"] == "dense" and cfg.learning_rate != mappo.TrainConfig.learning_rate
-    del saved["config"]["train_layout_family"]
+    assert saved["config"]["rnd_steps"] == mappo.TrainConfig.rnd_steps and cfg.learning_rate != mappo.TrainConfig.learning_rate
+    del saved["config"]["rnd_steps"]
     meta_path.write_text(json.dumps(saved))
     assert checkpoint.load_resume(older, template, cfg)[1]["update"] == meta["update"]
     del saved["config"]["learning_rate"]  # missing, so the default 3e-4, which this run did not use
@@ -363,6 +404,14 @@ def test_checkpoint_errors(smoke_runs, tmp_path):
     part.write_bytes(part.read_bytes()[:-1] + b"\0")
     with pytest.raises(ValueError, match="corrupt"):
         checkpoint.load_resume(broken, template, cfg)
+
+
+def test_resume_refuses_another_env(smoke_runs, tmp_path):
+    cfg, _, part, _, trainer = smoke_runs
+    run = tmp_path / "run"
+    shutil.copytree(part, run)
+    with pytest.raises(ValueError, match=r"written for another env \(its \['env_config'\] differ\)"):
+        mappo.train(FastEnv(speed=0.05), cfg, run, resume=True, progress=lambda s: None)
 
 
 def test_policy_loader_is_deterministic_and_matches_training_params(smoke_runs):
@@ -431,7 +480,7 @@ _TWO_DEVICES = textwrap.dedent(
     cfg = mappo.make_train_config("smoke", num_envs=4, num_minibatches=2)
     out = {}
     for n in (1, 2):
-        tr = mappo.Trainer(cfg, FastEnv(), mappo.make_mesh(n))
+        tr = mappo.Trainer(FastEnv(), cfg, mappo.make_mesh(n))
         ts = tr.init(jax.random.PRNGKey(0))
         carry = tr.reset(tr.segment_key(0), ts.stage)
         step = tr.step.lower(ts, carry).compile()
@@ -486,9 +535,9 @@ def test_two_cpu_devices_match_one():
 def test_one_update_on_the_pgf_env():
     """The trainer on the real env: 53-dim observations, scaled actions, the curriculum stage and
     the named reward terms reach the metrics, finite losses, parameters move."""
-    cfg = mappo.make_train_config("default", num_envs=2, unroll_length=3, num_minibatches=2, num_epochs=1,
-                                  hidden=16, first_stage=2, checkpoint_every=200)
-    trainer = mappo.Trainer(cfg)
+    env, cfg = mappo.make_training("default", num_envs=2, unroll_length=3, num_minibatches=2, num_epochs=1,
+                                   hidden=16, first_stage=2, checkpoint_every=200)
+    trainer = mappo.Trainer(env, cfg)
     assert trainer.env.observation_size == 53 and trainer.env.action_scale == (0.6, 0.4)
     ts = trainer.init(jax.random.PRNGKey(0))
     carry = trainer.reset(trainer.segment_key(0), ts.stage)
@@ -515,7 +564,7 @@ def test_curriculum_counts_only_episodes_that_can_end_in_the_segment():
         # radius 2: every episode is captured on its first step (starts 0, 1, ..., 8 count);
         # radius 0: nothing is ever captured, each env's one counted episode is truncated at 24
         env = FastEnv(capture_radius=radius)
-        trainer = mappo.Trainer(cfg, env)
+        trainer = mappo.Trainer(env, cfg)
         ts = trainer.init(jax.random.PRNGKey(0))
         carry = trainer.reset(trainer.segment_key(0), ts.stage)
         roll = jax.jit(functools.partial(mappo.rollout, env, trainer.nets, cfg, ts.params, ts.normalizer))

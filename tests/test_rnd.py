@@ -31,7 +31,7 @@ def test_predictor_error_falls_on_repeated_states_and_stays_high_on_novel_ones()
 
 def test_trainer_adds_the_intrinsic_reward():
     cfg = mappo.make_train_config("smoke", rnd_coef=0.5)
-    trainer = mappo.Trainer(cfg, FastEnv())
+    trainer = mappo.Trainer(FastEnv(), cfg)
     ts = trainer.init(jax.random.PRNGKey(0))
     assert ts.rnd is not None
     carry = trainer.reset(trainer.segment_key(0), ts.stage)

@@ -28,18 +28,18 @@ def test_ft20_runs_each_method_from_its_policy_with_the_documented_overrides(tmp
     assert len(calls) == 2
     for call, m in zip(calls, ("pgf_mappo", "euclidean")):
         assert call[:4] == ["train/mjx_train.py", "--preset", "table1", "--method"] and call[4] == m
-        assert f"init_policy=checkpoints/{m}" in call and "seed=0" in call and "train_arena=20" in call
+        assert f"init_policy=checkpoints/{m}" in call and "seed=0" in call and "env.arena_size=20" in call and "env.layout_seed=1000" in call
         assert "stage_steps=0,0,0,0,12e6" in call and call[-2:] == ["--run-dir", f"RUNS/{m}"]
-        assert not any(a.startswith("line_of_sight") for a in call)
+        assert not any(a.startswith("layer.") for a in call)
 
 
 def test_ft20_second_chunk_and_extra_overrides(tmp_path):
-    (call,) = _calls(tmp_path, "ft20.sh", "RUNS", "pgf_mappo", FT_FROM="checkpoints/ft20", FT_SEED="1",
-                     FT_STEPS="4e6", FT_EXTRA="line_of_sight=true potential_at=cell")
-    assert "init_policy=checkpoints/ft20/pgf_mappo" in call and "seed=1" in call
+    (call,) = _calls(tmp_path, "ft20.sh", "RUNS", "pgf_mappo", FT_FROM="runs/ft20", FT_SEED="1",
+                     FT_STEPS="4e6", FT_EXTRA="layer.line_of_sight=true layer.reward.potential_at=cell")
+    assert "init_policy=runs/ft20/pgf_mappo" in call and "seed=1" in call
     assert "stage_steps=0,0,0,0,4e6" in call
-    assert call.index("line_of_sight=true") > call.index("stage_steps=0,0,0,0,4e6")  # after the recipe: it wins
-    assert "potential_at=cell" in call
+    assert call.index("layer.line_of_sight=true") > call.index("stage_steps=0,0,0,0,4e6")  # after the recipe: it wins
+    assert "layer.reward.potential_at=cell" in call
 
 
 def test_table1_trains_the_four_methods_by_default(tmp_path):

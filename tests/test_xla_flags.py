@@ -78,20 +78,20 @@ for i, (target, argv, log) in enumerate(json.loads(sys.argv[1])):
     os.waitpid(pid, 0)
 """
 COMMANDS = [  # (command, arguments, keeps XLA's GPU autotuning)
-    ("pgf_mjx.evaluate", ["--methods", "pid", "pgf_mappo", "--sizes", "10", "--episodes", "1",
+    ("pgf_mjx.evaluate", ["--methods", "pid", "pgf_mappo", "--layer", "current", "--sizes", "10", "--episodes", "1",
                           "--switch", "pid:allocator=greedy", "--out", "{tmp}/eval"], False),
     ("pgf_mjx.eval.rule_eval", ["--sizes", "10", "--episodes", "1", "--pgf", "allocator=greedy", "--out", "{tmp}"], False),
-    ("research.anatomy", ["--method", "pgf_mappo", "--size", "10", "--episodes", "1", "--pgf", "allocator=greedy",
+    ("research.anatomy", ["--method", "pgf_mappo", "--layer", "current", "--size", "10", "--episodes", "1", "--pgf", "allocator=greedy",
                          "--out", "{tmp}/a.json"], False),
-    ("research.sensitivity", ["--method", "pgf_mappo", "--size", "10", "--episodes", "1", "--out", "{tmp}"], False),
+    ("research.sensitivity", ["--method", "pgf_mappo", "--layer", "current", "--size", "10", "--episodes", "1", "--out", "{tmp}"], False),
     ("pgf_mjx.eval.fidelity", ["--size", "10", "--envs", "1", "--steps", "1", "--out", "{tmp}/f.json"], False),
     ("pgf_mjx.demo", ["--arena", "10", "--episodes", "1"], False),
     ("render/figures.py", ["--size", "10", "--steps", "1", "--out-dir", "{tmp}"], False),
     ("render/export_video.py", ["--size", "10", "--steps", "1", "--out", "{tmp}/v.mp4"], False),
     ("pgf_mjx.bench", ["--arenas", "10", "--batch", "2", "--steps", "1", "--pgf", "allocator=greedy"], True),
     ("research.breakdown", ["--arena", "10", "--batch", "2", "--pgf", "allocator=greedy"], True),
-    ("research.compute_time", ["--methods", "pid", "pgf_mappo", "--sizes", "10", "--steps", "1", "--out", "{tmp}"], True),
-    ("train/mjx_train.py", ["--preset", "smoke", "allocator=greedy", "--run-dir", "{tmp}/run"], True),
+    ("research.compute_time", ["--methods", "pid", "pgf_mappo", "--layer", "current", "--sizes", "10", "--steps", "1", "--out", "{tmp}"], True),
+    ("train/mjx_train.py", ["--preset", "default", "layer.allocator=greedy", "--run-dir", "{tmp}/run"], True),
 ]
 
 

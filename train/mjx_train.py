@@ -5,6 +5,8 @@
     python train/mjx_train.py --preset paper --resume --time-limit 520   # continue a chunk
     python train/mjx_train.py --preset table1 --method euclidean  # a Table I baseline (train/table1.sh)
     python train/mjx_train.py num_envs=64 learning_rate=1e-4 stage_steps=2e4,2e4,2e4,2e4,4e4
+    python train/mjx_train.py --preset table1 env.arena_size=20 env.layout_seed=1000 layer.line_of_sight=true \
+        init_policy=checkpoints/pgf_mappo first_stage=4    # a fine-tune on 20x20 dev layouts (train/ft20.sh)
     python train/mjx_train.py --preset table1 --deterministic   # reproducible on a GPU, at about half the speed
 
 On a GPU, training keeps XLA's kernel autotuning by default: the fastest kernels, picked anew by each process, so
@@ -14,7 +16,8 @@ wrote byte-identical policy files, at about half the env steps per second (39k a
 results/screens/gpu_determinism/README.md; tested on one H100 machine, not across cards). Give it again with
 --resume, or the continued run compiles autotuned kernels. The flag changes nothing on a CPU.
 
-KEY=VALUE overrides set `pgf_mjx.learn.mappo.TrainConfig` fields (unknown keys are an error). The run
+KEY=VALUE overrides set `pgf_mjx.learn.config.TrainConfig` fields; `env.KEY` sets a field of the training env's
+`EnvConfig` and `layer.KEY` one of its `PGFConfig` (`layer.reward.sighting=500`); unknown keys are an error. The run
 folder (--run-dir, default runs/<preset>) receives metrics.csv, tb/ (TensorBoard), resume/ (the
 full training state), policy.msgpack + policy.json (the inference checkpoint,
 `pgf_mjx.learn.checkpoint.load_policy`) and summary.json.
@@ -33,7 +36,7 @@ def main(argv=None) -> dict:
     p.add_argument("overrides", nargs="*", metavar="KEY=VALUE", help="TrainConfig field overrides")
     p.add_argument("--preset", default="default", help="default (CPU, minutes), paper (GPU), smoke (tiny env)")
     p.add_argument("--method", default=None,
-                   help="a learned method of Table I (pgf_mjx.learn.mappo.METHODS: pgf_mappo, euclidean, vanilla_mappo, mappo_rnd)")
+                   help="a learned method of Table I (pgf_mjx.methods: pgf_mappo, euclidean, vanilla_mappo, mappo_rnd)")
     p.add_argument("--run-dir", default=None, help="output folder (default runs/<preset> or runs/<preset>_<method>)")
     p.add_argument("--resume", action="store_true", help="continue the run in --run-dir from its last checkpoint")
     p.add_argument("--time-limit", type=float, default=None,
@@ -49,20 +52,15 @@ def main(argv=None) -> dict:
     # before JAX starts: the CPU scheduler flag (MJX_NOTES.md); unless --deterministic, training keeps XLA's GPU
     # autotuning, faster than the evaluation's fixed kernels (pgf_mjx/xla_flags.py)
     xla_flags.set_defaults(autotune=not args.deterministic)
+    from pgf_mjx import cli
     from pgf_mjx.learn import mappo
 
-    overrides = {}
-    for item in args.overrides:
-        if "=" not in item:
-            p.error(f"overrides are KEY=VALUE, got {item!r}")
-        key, value = item.split("=", 1)
-        overrides[key] = value
     try:
-        cfg = mappo.make_train_config(args.preset, overrides, method=args.method)
-    except ValueError as e:
+        env, cfg = mappo.make_training(args.preset, cli.parse_overrides(args.overrides, "an override"), method=args.method)
+    except (TypeError, ValueError) as e:
         p.error(str(e))
     run_dir = args.run_dir or os.path.join("runs", args.preset + (f"_{args.method}" if args.method else ""))
-    summary = mappo.train(cfg, run_dir, resume=args.resume, time_limit=args.time_limit,
+    summary = mappo.train(env, cfg, run_dir, resume=args.resume, time_limit=args.time_limit,
                             max_updates=args.max_updates)
     short = {k: summary[k] for k in ("finished", "updates", "env_steps", "stage", "wall_s", "env_steps_per_s", "sgd_steps_per_s")}
     print(json.dumps(short))

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Train the learned methods of Table I with one budget (--preset table1: 16.8M env steps each, same
-# seed and PPO settings; the methods' switches are pgf_mjx.learn.mappo.METHODS), one after another.
+# seed and PPO settings; the methods' settings are pgf_mjx.methods.METHODS), one after another.
 #
 #   train/table1.sh RUN_ROOT [METHOD ...] [-- KEY=VALUE ...]   # default: pgf_mappo euclidean vanilla_mappo mappo_rnd
 #

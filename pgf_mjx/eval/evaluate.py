@@ -31,40 +31,21 @@ from __future__ import annotations
 
 import argparse
 import csv
-import dataclasses
 import hashlib
 import json
 import os
 import time
 from pathlib import Path
-from typing import Any
 
 from pgf_mjx import xla_flags
 
-PAPER = {  # Table I of the paper: (SR, mean capture steps) per size
-    "pid": {10: (1.00, 55), 15: (0.96, 164), 20: (0.42, 186)},
-    "vanilla_mappo": {10: (1.00, 62), 15: (0.60, 134), 20: (0.42, 144)},
-    "mappo_rnd": {10: (1.00, 44), 15: (0.56, 132), 20: (0.48, 255)},
-    "euclidean": {10: (1.00, 46), 15: (0.84, 170), 20: (0.48, 213)},
-    "pgf_mappo": {10: (1.00, 45), 15: (0.98, 157), 20: (0.54, 176)},
-}
+from pgf_mjx.methods import METHODS, Method  # noqa: F401  (part of this module's API)
 
 
-@dataclasses.dataclass(frozen=True)
-class Method:
-    label: str
-    checkpoint: str | None  # folder under --checkpoints (None: the rule-based PID controller)
-    switches: tuple[tuple[str, Any], ...] = ()  # PGF switches set at evaluation over the policy's own
-
-
-METHODS: dict[str, Method] = {  # Table I's rows, in the paper's order
-    "pid": Method("PID (Rule)", None),
-    "vanilla_mappo": Method("Vanilla MAPPO", "vanilla_mappo"),
-    "mappo_rnd": Method("MAPPO + RND", "mappo_rnd"),
-    "euclidean": Method("Euclidean Guidance", "euclidean"),
-    "no_suppression": Method("w/o Angle Suppression", "pgf_mappo", (("suppression", False),)),
-    "pgf_mappo": Method("PGF-MAPPO (Ours)", "pgf_mappo"),
-}
+def paper_cell(method: str, size: int) -> tuple[float | None, int | None]:
+    """The paper's (SR, mean capture steps) of a method and size, (None, None) where it has none."""
+    m = METHODS.get(method)
+    return m.paper.get(size, (None, None)) if m else (None, None)
 
 
 def check_family(family: str, sizes: list[int], flag: str = "--sizes") -> None:
@@ -319,29 +300,31 @@ def parse_policies(parser, items: list[str]) -> dict[str, str]:
     return policies
 
 
-def method_setup(name: str, checkpoints: str, policies: dict[str, str]):
-    """(PGF switches, policy or None) of a method."""
+def method_setup(name: str, checkpoints: str, policies: dict[str, str], layer: str | None = None):
+    """(PGF switches, policy or None) of a method: a policy's switches rebuild the layer it was
+    trained on (`Policy.layer_switches`), with the method's own evaluation switches over them.
+    `layer="current"` lets a policy of an earlier layer run on today's (see `cli.add_layer_flag`)."""
     from pgf_mjx.learn import checkpoint
 
-    m = METHODS.get(name) or Method(name, name)  # an extra policy: its own switches
+    m = METHODS.get(name) or Method(name, {}, name)  # an extra policy: its own switches
     if m.checkpoint is None:
         return {}, None
     path = policies.get(name) or policies.get(m.checkpoint) or os.path.join(checkpoints, m.checkpoint)
     policy = checkpoint.load_policy(path)
-    return {**policy.pgf_switches, **dict(m.switches)}, policy
+    return {**policy.layer_switches(layer == "current", name), **dict(m.switches)}, policy
 
 
 def setup_methods(methods: list[str], checkpoints: str, policies: dict[str, str],
-                  switches: dict[str, dict]) -> dict[str, tuple[dict, object]]:
+                  switches: dict[str, dict], layer: str | None = None) -> dict[str, tuple[dict, object]]:
     """{method: (PGF switches, policy or None)}: each method's own switches with `switches` set over them, the
     merge checked by `pgf.make_pgf_config` before anything compiles. A ValueError names the method and its merged
-    switches (e.g. guidance="euclidean" over a policy trained with line_of_sight); a FileNotFoundError names a
-    missing policy."""
+    switches (e.g. guidance="euclidean" over a policy trained with line_of_sight), or a policy of an earlier
+    layer without `layer="current"`; a FileNotFoundError names a missing policy."""
     from pgf_mjx.guidance.pgf import make_pgf_config
 
     setups = {}
     for m in methods:
-        own, policy = method_setup(m, checkpoints, policies)
+        own, policy = method_setup(m, checkpoints, policies, layer)
         merged = {**own, **switches.get(m, {})}
         try:
             make_pgf_config(**merged)
@@ -354,21 +337,21 @@ def setup_methods(methods: list[str], checkpoints: str, policies: dict[str, str]
 def evaluate(methods: list[str], sizes: list[int], episodes: int, layouts: int = 50, steps: int = 512,
              seed: int = 0, checkpoints: str = "checkpoints", policies: dict[str, str] | None = None,
              on_row=None, layout_set: str = "eval", switches: dict[str, dict] | None = None,
-             family: str = "dense") -> tuple[list[dict], list[dict]]:
+             family: str = "dense", layer: str | None = None, setups: dict | None = None) -> tuple[list[dict], list[dict]]:
     """(Table I rows, per-episode records) of `methods` x `sizes`; `on_row(row, records)` after each.
     `layout_set` "dev" draws the 15/20 m layouts from the training (dev) seeds: for choosing
     between policies without touching the evaluation layouts. `switches` {method: {key: value}}
     sets PGF switches of a method over its own (as "w/o Angle Suppression" does). `family` is the
-    15/20 m layout family (`layout.FAMILIES`; Table I is "dense")."""
+    15/20 m layout family (`layout.FAMILIES`; Table I is "dense"). `layer` as in `method_setup`;
+    `setups` (from `setup_methods`) skips loading the policies again."""
     from pgf_mjx.eval import rule_eval
 
     policies, switches = policies or {}, switches or {}
     methods = resolve(methods, policies)
     check_switches(switches, methods)
     check_family(family, sizes)
-    setups = setup_methods(methods, checkpoints, policies, switches)
+    setups = setups or setup_methods(methods, checkpoints, policies, switches, layer)
     rows, records = [], []
-    paper = PAPER if family == "dense" else {}  # the paper's maps are dense; another family has no reference
     for size in sizes:
         ev = Evaluator(size, episodes, layouts, steps, seed, layout_set, family)
         for m in methods:
@@ -377,8 +360,8 @@ def evaluate(methods: list[str], sizes: list[int], episodes: int, layouts: int =
             row = {"method": m, "label": METHODS[m].label if m in METHODS else m, "size": size, "layout_set": layout_set,
                    "layout_family": family,
                    **rule_eval.summarise(res["captured"], res["steps"], res["collisions"]),
-                   "paper_sr": paper.get(m, {}).get(size, (None, None))[0],
-                   "paper_steps": paper.get(m, {}).get(size, (None, None))[1],
+                   # the paper's maps are dense; another family has no reference
+                   **dict(zip(("paper_sr", "paper_steps"), paper_cell(m, size) if family == "dense" else (None, None))),
                    "switches": switches, "starts": res["starts"],
                    "episodes_digest": episodes_digest(res["captured"], res["steps"]),
                    "compile_s": res["compile_s"], "run_s": res["run_s"],
@@ -626,25 +609,13 @@ def write_paired(folder: Path, reference: str) -> list[dict]:
 
 def main(argv=None) -> None:
     xla_flags.set_defaults()  # first: JAX reads XLA_FLAGS once, when a check below may already start it
-    from pgf_mjx.sim.layout import FAMILIES
+    from pgf_mjx import cli
 
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--methods", nargs="+", default=["all"], help=f"all or any of: {', '.join(METHODS)}")
-    p.add_argument("--sizes", type=int, nargs="+", default=[10, 15, 20], choices=[10, 15, 20])
-    p.add_argument("--episodes", type=int, default=200)
-    p.add_argument("--layouts", type=int, default=50, help="evaluation layouts per dense size")
-    p.add_argument("--steps", type=int, default=512, help="T_max")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--layout-set", default="eval", choices=["eval", "dev"],
-                   help="dev: 15/20 m layouts from the training (dev) seeds, for choosing between policies "
-                        "without touching the evaluation layouts (not Table I)")
-    p.add_argument("--family", default="dense", choices=list(FAMILIES),
-                   help="15/20 m layout family (pgf_mjx.sim.layout.FAMILIES); Table I is dense, another family is not "
-                        "Table I (default --out results/eval_FAMILY)")
-    p.add_argument("--checkpoints", default="checkpoints", help="folder holding one policy folder per learned method")
-    p.add_argument("--policy", action="append", default=[], metavar="NAME=DIR",
-                   help="use DIR as the policy of method (or checkpoint folder) NAME; another NAME adds a row "
-                        "(list it in --methods) for the policy in DIR on the switches it was trained with")
+    cli.add_episode_flags(p)
+    cli.add_policy_flags(p, "use DIR as the policy of method (or checkpoint folder) NAME; another NAME adds a row "
+                            "(list it in --methods) for the policy in DIR on the switches it was trained with")
     p.add_argument("--switch", action="append", default=[], metavar="NAME:KEY=VALUE",
                    help="set PGF switch KEY (a PGFConfig field) to VALUE for method NAME of this call, over the "
                         "switches it was trained with (give --out)")
@@ -687,7 +658,7 @@ def main(argv=None) -> None:
         methods = resolve(args.methods, policies)
         check_switches(switches, methods)
         check_family(args.family, args.sizes)
-        setup_methods(methods, args.checkpoints, policies, switches)  # every policy there, every merge valid
+        setups = setup_methods(methods, args.checkpoints, policies, switches, args.layer)  # every policy there, every merge valid
     except (ValueError, FileNotFoundError) as e:
         p.error(str(e))
     from pgf_mjx.eval.rule_eval import device_meta
@@ -707,7 +678,7 @@ def main(argv=None) -> None:
 
     t0 = time.perf_counter()
     evaluate(methods, args.sizes, args.episodes, args.layouts, args.steps, args.seed, args.checkpoints, policies, on_row,
-             args.layout_set, switches, args.family)
+             args.layout_set, switches, args.family, args.layer, setups)
     total = time.perf_counter() - t0
     print(table_markdown(rows, f"{args.episodes} episodes per cell ({device})"))
     print(f"total {total:.1f} s; compile {sum(r['compile_s'] for r in rows):.1f} s; "

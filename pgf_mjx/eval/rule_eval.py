@@ -27,8 +27,8 @@ import time
 from pathlib import Path
 
 from pgf_mjx import xla_flags
+from pgf_mjx.methods import METHODS
 
-PAPER_PID = {10: (1.00, 55), 15: (0.96, 164), 20: (0.42, 186)}
 COVERAGE_METHODS = ("pgf", "no_suppression", "greedy", "random")
 
 
@@ -174,23 +174,17 @@ def coverage_config(method: str) -> dict:
 def main(argv=None) -> None:
     xla_flags.set_defaults()  # first: JAX reads XLA_FLAGS once, when a check below may already start it
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--sizes", type=int, nargs="*", default=[10, 15, 20], choices=[10, 15, 20])
-    p.add_argument("--episodes", type=int, default=200)
-    p.add_argument("--layouts", type=int, default=100, help="evaluation layouts per dense size")
+    from pgf_mjx import cli
+
+    cli.add_episode_flags(p, layouts=100, family=False, sizes_nargs="*")
     p.add_argument("--coverage-episodes", type=int, default=64, help="0 skips the coverage comparison")
     p.add_argument("--coverage-sizes", type=int, nargs="+", default=[20], choices=[10, 15, 20])
     p.add_argument("--coverage-layouts", type=int, default=16)
     p.add_argument("--coverage-methods", nargs="+", default=list(COVERAGE_METHODS), choices=COVERAGE_METHODS)
-    p.add_argument("--steps", type=int, default=512)
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--layout-set", default="eval", choices=["eval", "dev"],
-                   help="15/20 m layouts: evaluation seeds, or dev (training) seeds for screening settings")
     p.add_argument("--pgf", nargs="*", default=[], metavar="KEY=VALUE", help="PGFConfig overrides for every run")
     p.add_argument("--out", default="results")
     args = p.parse_args(argv)
-    from pgf_mjx.cli import pgf_overrides
-
-    args.pgf = pgf_overrides(p, args.pgf)
+    args.pgf = cli.pgf_overrides(p, args.pgf)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     meta = {**device_meta(), "host": platform.node(), "args": vars(args)}
@@ -201,7 +195,7 @@ def main(argv=None) -> None:
         pe = make_envs(size, args.layouts, args.pgf, {"layout_set": args.layout_set})
         res = run(pe, "pid", args.episodes, args.seed, args.steps)
         row = {"method": "PID (Rule)", "size": size, **summarise(res["captured"], res["steps"], res["collisions"]),
-               "paper_sr": PAPER_PID[size][0], "paper_steps": PAPER_PID[size][1],
+               "paper_sr": METHODS["pid"].paper[size][0], "paper_steps": METHODS["pid"].paper[size][1],
                "rollout_s": res["wall_s"], "total_s": time.perf_counter() - t0}
         rows.append(row)
         print(json.dumps(row), flush=True)

@@ -289,6 +289,28 @@ class Policy:
                   "(--layer current), with its recorded switches and today's defaults", file=sys.stderr)
         return self.layer_config
 
+    def layer_switches(self, current_ok: bool = False, name: str | None = None) -> dict[str, Any]:
+        """`make_pgf_config` overrides that rebuild the layer the policy runs on (after `check_layer`):
+        an earlier policy's `pgf_switches` over today's defaults; for a current one every recorded
+        field that differs from today's defaults (nested ones dotted, `reward.gamma`), `auto_reset`
+        left to the caller."""
+        from pgf_mjx.guidance.pgf import make_pgf_config
+
+        cfg = self.check_layer(current_ok, name)
+        if self.layer == "earlier":
+            return dict(self.pgf_switches)
+        default, out = make_pgf_config(), {}
+        for f in dataclasses.fields(cfg):
+            mine, theirs = getattr(cfg, f.name), getattr(default, f.name)
+            if f.name == "auto_reset" or mine == theirs:
+                continue
+            if dataclasses.is_dataclass(mine):
+                out.update({f"{f.name}.{g.name}": getattr(mine, g.name) for g in dataclasses.fields(mine)
+                            if getattr(mine, g.name) != getattr(theirs, g.name)})
+            else:
+                out[f.name] = mine
+        return out
+
     @property
     def pgf_switches(self) -> dict[str, Any]:
         """The PGF layer settings that define the policy's method (`PGFConfig` keys), from its

@@ -1,12 +1,19 @@
-"""Training configuration: `TrainConfig`, its presets and the learned methods of Table I."""
+"""Training configuration: `TrainConfig` (the learner's settings), its presets, and `make_training`,
+which builds a preset's env from the env's own configs (`EnvConfig`, `PGFConfig`) beside it.
+
+A training run is an env and a `TrainConfig`. Overrides reach the three configs by their keys:
+`env.KEY` an `EnvConfig` field (`env.arena_size=20 env.layout_seed=1000`), `layer.KEY` a `PGFConfig`
+field (`layer.guidance=euclidean`, `layer.reward.sighting=500`), any other key a `TrainConfig`
+field, and `env=fast` the tiny `FastEnv` of the smoke preset."""
 
 from __future__ import annotations
 
 import dataclasses
 from typing import Any
 
+from pgf_mjx import methods
 from pgf_mjx.guidance import curriculum
-from pgf_mjx.guidance.reward import RewardConfig
+from pgf_mjx.sim.config import _checked
 
 
 # -- configuration ------------------------------------------------------------------------------
@@ -18,41 +25,10 @@ class TrainConfig:
     CPU-sized "embedded default" that runs in a few minutes on a laptop."""
 
     seed: int = 0
-    # env: "pgf" (PGFEnv on the fixed 10x10 training map) or "fast" (fast_env.FastEnv, for smoke runs)
-    env: str = "pgf"
-    # training arena of the "pgf" env: 10 = the fixed 10x10 training map; 15 or 20 = `train_layouts`
-    # layouts of that size (family `train_layout_family`) from the "dev" seeds train_layout_seed..+train_layouts-1 (below
-    # layout.EVAL_SEED_OFFSET: never an evaluation layout; `evaluate --layout-set dev` uses dev seeds
-    # 0..49, so a fine-tune chosen with it should start elsewhere, e.g. train_layout_seed=1000)
-    train_arena: int = 10
-    train_layouts: int = 64
-    train_layout_seed: int = 0
-    train_layout_family: str = "dense"  # layout.FAMILIES of a 15/20 m training bank ("dense" or "boulders")
     # a policy folder (policy.json + policy.msgpack, e.g. checkpoints/pgf_mappo) to start from
     # instead of random weights: its parameters and observation normaliser (fine-tuning, e.g. onto
-    # train_arena=20 with first_stage=4). Network size and PGF switches must match the run's
+    # env.arena_size=20 with first_stage=4). Network size and the method's layer switches must match the run's
     init_policy: str | None = None
-    guidance: str = "astar"  # PGFConfig.guidance: "astar" (PGF-MAPPO), "euclidean", "none" (Vanilla)
-    allocator: str = "dfa"
-    suppression: bool = True
-    # PGFConfig.map_odds_hit: 0 = sticky occupancy maps (how the committed policies were trained),
-    # >= 1 = log-odds maps (a hit adds this many counts, a free pass takes one). A map setting, not
-    # the policy's interface: a fine-tune may start from a policy trained on the other kind
-    map_odds_hit: int = 0
-    # PGFConfig.line_of_sight (guidance "astar" only): the straight line's guidance where the map
-    # shows nothing between an agent and its sub-goal. False: as the committed policies were
-    # trained. The same inputs either way, so a fine-tune may switch it
-    line_of_sight: bool = False
-    # RewardConfig.potential_at: "cell" = Phi reads the A* distance of the agent's cell (0.25 m
-    # steps; how the committed policies were trained), "point" = of the agent's position
-    # (`astar.point_distance`). A reward setting: the policy's inputs are the same either way
-    potential_at: str = "cell"
-    # RewardConfig.sighting / .exposure, two terms beyond the paper (0 = off, as every committed policy
-    # was trained): a team bonus each time the team acquires the target, and a per-step penalty for each
-    # pursuer the evader perceives while the team neither sees it nor holds a valid LKP. Reward
-    # settings: the policy's inputs are the same either way
-    sighting: float = 0.0
-    exposure: float = 0.0
     # rollout
     num_envs: int = 32
     unroll_length: int = 16
@@ -97,22 +73,6 @@ class TrainConfig:
     n_devices: int | None = None  # None: every local device
 
     def __post_init__(self):
-        if self.env not in ("pgf", "fast"):
-            raise ValueError(f"env must be 'pgf' or 'fast', got {self.env!r}")
-        if self.train_arena not in (10, 15, 20):
-            raise ValueError(f"train_arena must be 10 (the fixed training map), 15 or 20 (dev layouts), got {self.train_arena}")
-        if self.train_layouts < 1:
-            raise ValueError(f"train_layouts must be >= 1, got {self.train_layouts}")
-        if self.train_layout_seed != 0 and self.train_arena == 10:
-            raise ValueError(f"train_layout_seed={self.train_layout_seed} needs train_arena=15 or 20 (10 is the one fixed map)")
-        from pgf_mjx.sim.layout import FAMILIES, check_dev_seeds
-
-        check_dev_seeds(self.train_layout_seed, self.train_layouts, "train_layout_seed")
-        if self.train_layout_family not in FAMILIES:
-            raise ValueError(f"train_layout_family must be one of {', '.join(FAMILIES)}, got {self.train_layout_family!r}")
-        if self.train_layout_family != "dense" and self.train_arena == 10:
-            raise ValueError(f"train_layout_family={self.train_layout_family!r} needs train_arena=15 or 20 "
-                             "(10 is the one fixed map)")
         if len(self.stage_steps) != curriculum.N_STAGES:
             raise ValueError(f"stage_steps needs {curriculum.N_STAGES} budgets (one per stage), got {self.stage_steps}")
         if not 0 <= self.first_stage < curriculum.N_STAGES:
@@ -131,19 +91,8 @@ class TrainConfig:
             raise ValueError(f"rnd_coef must be >= 0 and rnd_steps >= 1, got {self.rnd_coef}, {self.rnd_steps}")
         if not 0 < self.clip_epsilon < 1:
             raise ValueError(f"clip_epsilon must be in (0, 1), got {self.clip_epsilon}")
-        # its checks, with the config, before a run starts
-        RewardConfig(potential_at=self.potential_at, sighting=self.sighting, exposure=self.exposure)
-        if self.env == "pgf":
-            from pgf_mjx.guidance.pgf import make_pgf_config
-
-            make_pgf_config(**self.pgf_switches)  # the layer's checks of the method's switches, likewise
         if any(b < 0 for b in self.stage_steps):
             raise ValueError(f"stage_steps must be >= 0, got {self.stage_steps}")
-
-    @property
-    def pgf_switches(self) -> dict[str, Any]:
-        """The PGF layer settings that define the method (`PGFConfig` keys)."""
-        return {k: getattr(self, k) for k in PGF_SWITCHES}
 
     @property
     def steps_per_update(self) -> int:
@@ -155,12 +104,20 @@ class TrainConfig:
 
 
 PGF_SWITCHES = ("guidance", "allocator", "suppression", "map_odds_hit", "line_of_sight")
-"""TrainConfig fields passed to the PGF layer: a policy runs on the layer it was trained with."""
+"""The `PGFConfig` switches that define a method: a policy runs on the layer it was trained with."""
 
 MAP_SWITCHES = ("map_odds_hit", "line_of_sight", "allocator")
 """PGF_SWITCHES that an `init_policy` may have been trained with differently (a fine-tune onto
 log-odds maps, onto line-of-sight guidance, or onto another allocator's sub-goals: the policy's
 inputs are the same slots); the others define the method and must match."""
+
+ENV_KINDS = ("pgf", "fast")
+"""`env=`: "pgf" (the PGF layer over the simulator) or "fast" (`fast_env.FastEnv`, for smoke runs)."""
+
+TRAIN_BANK = dict(n_layouts=64, layout_set="dev")
+"""A 15 or 20 m training env's layouts unless `env.` overrides say otherwise: 64 "dev" layouts
+from seed `env.layout_seed` (below layout.EVAL_SEED_OFFSET: never an evaluation layout;
+`evaluate --layout-set dev` uses dev seeds 0..49, so a fine-tune should start elsewhere, e.g. 1000)."""
 
 PRESETS: dict[str, dict[str, Any]] = {
     # the full GPU run (one H100/H200): 4096 arenas x 3 pursuers, 32-step unrolls
@@ -169,7 +126,7 @@ PRESETS: dict[str, dict[str, Any]] = {
         stage_steps=(6_000_000, 6_000_000, 8_000_000, 10_000_000, 20_000_000),
         checkpoint_every=20, log_every=5,
     ),
-    # the learned methods of Table I (`METHODS`), one budget for all: the paper preset's PPO, 16-update
+    # the learned methods of Table I (`methods.METHODS`), one budget for all: the paper preset's PPO, 16-update
     # segments (one T_max per arena, 2.1M env steps), one segment for each of stages 1-4 and four
     # for stage 5: 128 updates, 16.8M env steps for every method whatever its success (the paper's
     # 50M did not fit our GPU time for four methods); normalised observations clipped
@@ -188,47 +145,92 @@ PRESETS: dict[str, dict[str, Any]] = {
 }
 
 
-METHODS: dict[str, dict[str, Any]] = {
-    "pgf_mappo": {},
-    "euclidean": dict(guidance="euclidean"),
-    "vanilla_mappo": dict(guidance="none"),
-    # RND's intrinsic reward (normalised to ~1 per step) x 0.005 = ~0.5 raw reward per step, the
-    # size of one newly observed cell's bonus
-    "mappo_rnd": dict(guidance="none", rnd_coef=0.005),
-}
-"""The learned methods of Table I as TrainConfig overrides (`train/mjx_train.py --method NAME`);
-everything else (network, PPO settings, budget, seed) is the preset's, the same for all."""
-
-
-def _parse(field: dataclasses.Field, text: str):
+def _coerced(field: dataclasses.Field, value: Any) -> Any:
+    """A parsed command-line value (`cli.parse_overrides`) in its TrainConfig field's type: an
+    integral float (4e6) for an int, a number or comma list for a tuple of ints."""
     kind = field.type if isinstance(field.type, str) else getattr(field.type, "__name__", str(field.type))
-    if "tuple" in kind:
-        return tuple(int(float(v)) for v in text.split(","))
-    if text in ("None", "none") and "None" in kind:
-        return None
-    if kind.startswith("bool"):
-        if text.lower() not in ("true", "false", "1", "0"):
-            raise ValueError(f"{field.name} takes true/false, got {text!r}")
-        return text.lower() in ("true", "1")
-    if kind.startswith("int"):
-        return int(float(text))
-    if kind.startswith("float"):
-        return float(text)
-    return text
+    if "tuple" in kind and isinstance(value, str):
+        raise ValueError(f"TrainConfig.{field.name} takes numbers (on the command line, e.g. {field.name}=2e6,2e6,2e6,2e6,8e6), "
+                         f"got the string {value!r}")
+    if "tuple" in kind and isinstance(value, (int, float)):
+        value = (value,)
+    if "tuple" in kind and isinstance(value, (tuple, list)):
+        return tuple(int(v) if isinstance(v, float) and v.is_integer() else v for v in value)
+    if kind.startswith("int") and isinstance(value, float) and value.is_integer():
+        return int(value)
+    if kind.startswith("float") and isinstance(value, int) and not isinstance(value, bool):
+        return float(value)
+    return value
+
+
+def split_overrides(values: dict[str, Any]) -> tuple[str, dict[str, Any], dict[str, Any], dict[str, Any]]:
+    """`values` as (env kind, `EnvConfig` overrides, `PGFConfig` overrides, `TrainConfig` overrides)."""
+    kind = values.get("env", "pgf")
+    if kind not in ENV_KINDS:
+        raise ValueError(f"env must be one of {ENV_KINDS}, got {kind!r}")
+    env = {k[4:]: v for k, v in values.items() if k.startswith("env.")}
+    layer = {k[6:]: v for k, v in values.items() if k.startswith("layer.")}
+    train = {k: v for k, v in values.items() if k != "env" and not k.startswith(("env.", "layer."))}
+    if kind == "fast" and (env or layer):
+        raise ValueError(f"env=fast takes no env./layer. settings, got {sorted([*env, *layer])}")
+    return kind, env, layer, train
 
 
 def make_train_config(preset: str = "default", overrides: dict[str, Any] | None = None, method: str | None = None,
                       **kw: Any) -> TrainConfig:
-    """A preset, then a method's switches (`METHODS`), then overrides (values may be strings from
-    the command line, "a=1"-style). Unknown presets, methods or keys fail with the valid ones."""
+    """The `TrainConfig` of `make_training` (the same arguments), without building its env."""
+    return _resolve(preset, overrides, method, kw)[3]
+
+
+def _resolve(preset: str, overrides: dict[str, Any] | None, method: str | None, kw: dict[str, Any]):
     if preset not in PRESETS:
         raise ValueError(f"unknown preset {preset!r}; presets: {sorted(PRESETS)}")
-    if method is not None and method not in METHODS:
-        raise ValueError(f"unknown method {method!r}; methods: {sorted(METHODS)}")
+    values = {**PRESETS[preset], **methods.train_overrides(method), **(overrides or {}), **kw}
+    kind, env, layer, train = split_overrides(values)
     fields = {f.name: f for f in dataclasses.fields(TrainConfig)}
-    values = {**PRESETS[preset], **(METHODS[method] if method else {})}
-    for key, value in {**(overrides or {}), **kw}.items():
-        if key not in fields:
-            raise ValueError(f"unknown TrainConfig key {key!r}; valid keys: {sorted(fields)}")
-        values[key] = _parse(fields[key], value) if isinstance(value, str) else value
-    return TrainConfig(**values)
+    unknown = sorted(set(train) - set(fields))
+    if unknown:
+        raise ValueError(f"unknown TrainConfig keys {unknown}; valid keys: {sorted(fields)} "
+                         "(env.KEY for EnvConfig, layer.KEY for PGFConfig)")
+    cfg = TrainConfig(**_checked(TrainConfig, {k: _coerced(fields[k], v) for k, v in train.items()}))
+    if kind == "pgf":  # the env's own checks, before anything is built
+        training_env_config(**env)
+        training_layer_config(cfg, **layer)
+    return kind, env, layer, cfg
+
+
+def training_env_config(**overrides: Any):
+    """The `EnvConfig` a training env runs on: the fixed 10x10 map, or for `arena_size` 15 or 20 a
+    bank of `TRAIN_BANK` layouts unless `overrides` set them."""
+    from pgf_mjx.sim.config import arena_config
+
+    size = overrides.pop("arena_size", 10.0)
+    if float(size) == 10.0:
+        return arena_config(10, **overrides)
+    return arena_config(size, **{**TRAIN_BANK, **overrides})
+
+
+def training_layer_config(cfg: TrainConfig, **overrides: Any):
+    """The `PGFConfig` a training env runs with: auto-resetting, its potential shaping discounted
+    by the learner's `discount`."""
+    from pgf_mjx.guidance.pgf import make_pgf_config
+
+    if "reward.gamma" in overrides or "auto_reset" in overrides:
+        raise ValueError("layer.reward.gamma and layer.auto_reset follow the trainer (discount; always on): drop them")
+    return make_pgf_config(auto_reset=True, **{"reward.gamma": cfg.discount}, **overrides)
+
+
+def make_training(preset: str = "default", overrides: dict[str, Any] | None = None, method: str | None = None,
+                  **kw: Any):
+    """(env, TrainConfig) of a preset, then a method's settings (`methods.METHODS`), then
+    `overrides` and `kw` (keys as in the module's docstring; values parsed, e.g. by
+    `cli.parse_overrides`). Unknown presets, methods or keys fail with the valid ones."""
+    kind, env, layer, cfg = _resolve(preset, overrides, method, kw)
+    if kind == "fast":
+        from pgf_mjx.learn.fast_env import FastEnv
+
+        return FastEnv(), cfg
+    from pgf_mjx.guidance.pgf import PGFEnv
+    from pgf_mjx.sim.env import PursuitEnv
+
+    return PGFEnv(PursuitEnv(training_env_config(**env)), training_layer_config(cfg, **layer)), cfg

@@ -48,29 +48,9 @@ from jaxtyping import Array, Bool, Float, Int
 from pgf_mjx.guidance import curriculum
 from pgf_mjx.learn.networks import Networks, make_networks
 from pgf_mjx.learn.config import (  # noqa: F401  (part of this module's API)
-    MAP_SWITCHES, METHODS, PGF_SWITCHES, PRESETS, TrainConfig, make_train_config,
+    MAP_SWITCHES, PGF_SWITCHES, PRESETS, TrainConfig, make_train_config, make_training,
 )
-
-
-def make_env(cfg: TrainConfig):
-    """The training env of `cfg`: the PGF layer on the fixed 10x10 map (or, with `train_arena` 15
-    or 20, on `train_layouts` dev layouts of that size and `train_layout_family`), auto-resetting."""
-    if cfg.env == "fast":
-        from pgf_mjx.learn.fast_env import FastEnv
-
-        return FastEnv()
-    from pgf_mjx.sim.config import arena_config
-    from pgf_mjx.sim.env import PursuitEnv
-    from pgf_mjx.guidance.pgf import PGFEnv, make_pgf_config
-
-    pgf_cfg = make_pgf_config(
-        auto_reset=True, **cfg.pgf_switches,
-        reward=dataclasses.replace(make_pgf_config().reward, gamma=cfg.discount, potential_at=cfg.potential_at,
-                                   sighting=cfg.sighting, exposure=cfg.exposure),
-    )
-    env_cfg = arena_config(cfg.train_arena, cfg.train_layouts, layout_set="dev", layout_seed=cfg.train_layout_seed,
-                           layout_family=cfg.train_layout_family)
-    return PGFEnv(PursuitEnv(env_cfg), pgf_cfg)
+from pgf_mjx.sim.base import LearnerEnv, missing_members
 
 
 # -- agents folded into the batch ---------------------------------------------------------------
@@ -334,6 +314,29 @@ def make_mesh(n_devices: int | None = None) -> Mesh:
     return Mesh(np.asarray(devices[:n]), ("data",))
 
 
+def env_configs(env) -> dict[str, Any]:
+    """The configs of the env a run trains on that its checkpoints record: the simulator's
+    `EnvConfig` and the layer's `PGFConfig` of a PGF env (None for other envs)."""
+    from pgf_mjx.guidance.pgf import PGFEnv
+
+    if isinstance(env, PGFEnv):
+        return {"env_config": env.env.cfg, "layer_config": env.cfg}
+    return {"env_config": None, "layer_config": None}
+
+
+def env_record(env) -> dict[str, Any]:
+    """`env_configs` as JSON data, with the env's type: a resumed run must train on the same env."""
+    import json
+
+    from pgf_mjx.learn.checkpoint import config_dict
+
+    configs = env_configs(env)
+    if configs["env_config"] is None and dataclasses.is_dataclass(env):  # a dataclass env is its own config
+        configs["env_config"] = env
+    return {"env": type(env).__name__,
+            **{k: None if c is None else json.loads(json.dumps(config_dict(c))) for k, c in configs.items()}}
+
+
 INIT_POLICY_COUNT = 1e6
 """Observations the normaliser of an `init_policy` run counts its source's statistics as."""
 
@@ -350,7 +353,7 @@ def _start_policy(cfg: TrainConfig, env):
     theirs = dict(obs_size=info["obs_size"], hidden=info["hidden"], shared_trunk=info["shared_trunk"],
                   action_size=len(info["action_scale"]), normalize_observations=info["normalize_observations"])
     if isinstance(env, PGFEnv):
-        mine.update({k: v for k, v in cfg.pgf_switches.items() if k not in MAP_SWITCHES})
+        mine.update({k: getattr(env.cfg, k) for k in PGF_SWITCHES if k not in MAP_SWITCHES})
         theirs.update({k: v for k, v in policy.pgf_switches.items() if k not in MAP_SWITCHES})
     diff = {k: (theirs[k], mine[k]) for k in mine if theirs[k] != mine[k]}
     if diff:
@@ -395,9 +398,16 @@ class Trainer:
     `step(ts, carry)` -> (ts, carry, metrics): one `update`, the env batch split over the mesh.
     """
 
-    def __init__(self, cfg: TrainConfig, env=None, mesh: Mesh | None = None):
+    def __init__(self, env: LearnerEnv, cfg: TrainConfig, mesh: Mesh | None = None):
+        if not isinstance(env, LearnerEnv):
+            raise TypeError(f"{type(env).__name__} is not a LearnerEnv (pgf_mjx.sim.base): it lacks "
+                            f"{missing_members(env, LearnerEnv)}")
+        reward = getattr(getattr(env, "cfg", None), "reward", None)
+        if reward is not None and reward.gamma != cfg.discount:
+            raise ValueError(f"the env's potential shaping discounts by reward.gamma={reward.gamma} and the learner by "
+                             f"discount={cfg.discount}: build the env with learn.config.training_layer_config(cfg)")
         self.cfg = cfg
-        self.env = make_env(cfg) if env is None else env
+        self.env = env
         self.nets = make_networks(self.env.observation_size, self.env.action_size, cfg.hidden, cfg.shared_trunk)
         self.start = None if cfg.init_policy is None else _start_policy(cfg, self.env)
         self.optimizer = make_optimizer(cfg)
@@ -592,12 +602,12 @@ def next_segment_fits(elapsed: float, seg_times: list[float], time_limit: float)
 
 
 def train(
+    env: LearnerEnv,
     cfg: TrainConfig,
     run_dir: str,
     resume: bool = False,
     time_limit: float | None = None,
     max_updates: int | None = None,
-    env=None,
     mesh: Mesh | None = None,
     progress: Callable[[str], None] = print,
     trainer: Trainer | None = None,
@@ -605,14 +615,15 @@ def train(
     """Trains through the curriculum, checkpointing every `checkpoint_every` updates.
 
     Args:
-      cfg: the run's configuration.
+      env: the env to train on (`make_training` builds a preset's).
+      cfg: the learner's configuration.
       run_dir: folder for metrics.csv, tb/, resume/, policy.msgpack/.json and summary.json.
       resume: continue from `run_dir/resume/` (same config); the result equals an uninterrupted run.
       time_limit: seconds; the run stops at the last checkpoint boundary it can reach in time
         (resume it with `resume=True`).
       max_updates: stop at the first checkpoint boundary at or after this many updates.
-      env, mesh: override `make_env(cfg)` and the all-device mesh.
-      trainer: an existing `Trainer` of `cfg` (reuses its compiled step; `env`, `mesh` unused).
+      mesh: overrides the all-device mesh.
+      trainer: an existing `Trainer` of `env` and `cfg` (reuses its compiled step; `mesh` unused).
 
     Returns:
       the summary written to run_dir/summary.json.
@@ -627,12 +638,17 @@ def train(
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     if trainer is None:
-        trainer = Trainer(cfg, env, mesh)
-    elif trainer.cfg != cfg:
-        raise ValueError("trainer was built for another config")
+        trainer = Trainer(env, cfg, mesh)
+    elif trainer.cfg != cfg or trainer.env is not env:
+        raise ValueError("trainer was built for another env or config")
     ts = trainer.init(jax.random.PRNGKey(cfg.seed))
     if resume:
         ts, meta = checkpoint.load_resume(run_dir, ts, cfg)
+        saved_env = meta.get("env_record")
+        if saved_env is not None and saved_env != env_record(trainer.env):
+            changed = sorted(k for k in saved_env if saved_env[k] != env_record(trainer.env)[k])
+            raise ValueError(f"checkpoint {run_dir}/resume was written for another env (its {changed} differ); "
+                             "resume with the same preset and overrides, or start a new --run-dir")
         ts = jax.device_put(ts, trainer.replicated)
         progress(f"resumed {run_dir} at update {meta['update']} (stage {meta['stage'] + 1}, {meta['env_steps']:,} env steps)")
     if not resume:
@@ -642,7 +658,7 @@ def train(
     log = _Log(run_dir, int(ts.update) if resume else None)
     n_params = sum(int(x.size) for x in jax.tree.leaves(ts.params))
     progress(
-        f"{cfg.env} env, {cfg.num_envs} envs x {trainer.env.n_pursuers} agents on {trainer.mesh.devices.size} "
+        f"{type(env).__name__}, {cfg.num_envs} envs x {trainer.env.n_pursuers} agents on {trainer.mesh.devices.size} "
         f"{jax.devices()[0].platform} device(s), {n_params:,} parameters, {cfg.total_env_steps:,} env steps budget"
     )
     sgd_per_update = cfg.num_epochs * cfg.num_minibatches
@@ -713,8 +729,9 @@ def train(
             )
             window_t, window_steps, window_updates = time.perf_counter(), 0, 0
         if boundary:
-            checkpoint.save_resume(run_dir, ts, cfg)
-            checkpoint.save_policy(run_dir, ts.params, ts.normalizer, cfg, trainer.env.observation_size, trainer.env.action_scale)
+            checkpoint.save_resume(run_dir, ts, cfg, {"env_record": env_record(trainer.env)})
+            checkpoint.save_policy(run_dir, ts.params, ts.normalizer, cfg, trainer.env.observation_size,
+                                   trainer.env.action_scale, **env_configs(trainer.env))
             log.flush()
             seg_times.append(time.perf_counter() - seg_t0)
             seg_t0 = time.perf_counter()

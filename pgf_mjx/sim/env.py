@@ -150,6 +150,16 @@ class PursuitEnv:
     def action_size(self) -> int:
         return 2
 
+    @property
+    def action_scale(self) -> tuple[float, float]:
+        """Largest |dtheta| (rad) and |dv| (m/s) per step: larger commands are clipped."""
+        return (self.cfg.max_turn, self.cfg.max_accel)
+
+    @property
+    def max_steps(self) -> int:
+        """The episode limit T_max (control steps)."""
+        return self.cfg.max_steps
+
     def default_params(self) -> EnvParams:
         return EnvParams(r_fov=jp.float32(self.cfg.r_fov), evader_v_max=jp.float32(self.cfg.evader_v_max))
 
