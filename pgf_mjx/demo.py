@@ -35,6 +35,7 @@ def main(argv=None) -> None:
     import numpy as np
 
     from pgf_mjx.sim import arena, layout, scripted, wrappers
+    from pgf_mjx.sim.rollout import rollout
     from pgf_mjx.sim.config import arena_config
     from pgf_mjx.sim.env import EnvParams, PursuitEnv
 
@@ -48,21 +49,18 @@ def main(argv=None) -> None:
     venv = wrappers.VmapWrapper(env)
     n = cfg.n_pursuers
 
-    def body(state, _):
-        action = jax.vmap(lambda s: scripted.search_action(env, s))(state)
-        nxt = venv.step(state, action)
-        # finished episodes stay finished (no auto-reset): freeze them
-        nxt = wrappers.freeze_done(state, nxt)
-        return nxt, (nxt.pose[:, :n, :2], nxt.done, nxt.terminated)
+    def act(carry, state):
+        return carry, jax.vmap(lambda s: scripted.search_action(env, s))(state)
 
     @jax.jit
-    def rollout(key):
+    def run(key):
         state = venv.reset(jax.random.split(key, args.episodes), params)
-        last, trace = jax.lax.scan(body, state, None, cfg.max_steps)
+        last, _, trace = rollout(venv.step, act, state, cfg.max_steps,
+                                 record=lambda s, a, nxt: (nxt.pose[:, :n, :2], nxt.done, nxt.terminated))
         return last, trace
 
     t0 = time.perf_counter()
-    last, (xy, done, terminated) = rollout(jax.random.PRNGKey(args.seed))
+    last, (xy, done, terminated) = run(jax.random.PRNGKey(args.seed))
     jax.block_until_ready(last)
     elapsed = time.perf_counter() - t0
     captured = np.asarray(last.terminated)

@@ -30,7 +30,7 @@ def latency(size: int, method: str, steps: int, checkpoints: str = "checkpoints"
     import numpy as np
 
     from pgf_mjx.eval import evaluate, rule_eval
-    from pgf_mjx.learn import mappo
+    from pgf_mjx.learn import checkpoint
     from pgf_mjx.guidance import pid
 
     switches, policy = evaluate.method_setup(method, checkpoints, {}, layer)
@@ -41,11 +41,11 @@ def latency(size: int, method: str, steps: int, checkpoints: str = "checkpoints"
         step = jax.jit(lambda w, s, h: (pe.step(s, pid.pid_action(pe, s)), h))
         w, h = {}, jax.numpy.zeros((1,))
     else:
-        w = evaluate.policy_weights(policy)
+        w = policy.weights()
         h = policy.nets.initial_hidden(pe.n_pursuers)
 
         def one(w, s, h):
-            h, action = evaluate.policy_step(policy.nets, w, h, s.obs)
+            h, action = checkpoint.apply_policy(policy.nets, w, h, s.obs)
             return pe.step(s, action), h
 
         step = jax.jit(one)

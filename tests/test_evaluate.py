@@ -23,9 +23,10 @@ def test_every_learned_method_has_a_committed_checkpoint():
 
 
 @pytest.mark.parametrize("name", COMMITTED)
-def test_committed_checkpoint_loads_and_its_runtime_step_equals_policy_step(name):
-    """Each committed policy loads, trained on the switches its method says, and the evaluator's
-    `policy_step` (policy arrays as arguments) gives Policy.step's hidden states and actions."""
+def test_committed_checkpoint_loads_and_its_step_normalises_as_trained(name):
+    """Each committed policy loads, trained on the switches its method says, and its step (the one
+    policy application: `apply_policy` over `Policy.weights`, as the evaluator jits it) equals the
+    network on the observations normalised and clipped by hand."""
     policy = checkpoint.load_policy(ROOT / "checkpoints" / name)
     assert policy.mean.shape == (53,)
     base = name.rsplit("/", 1)[-1]  # ft20/euclidean: the euclidean method, fine-tuned
@@ -44,8 +45,11 @@ def test_committed_checkpoint_loads_and_its_runtime_step_equals_policy_step(name
             assert policy.pgf_switches == want, (m, policy.pgf_switches)
     obs = 3.0 * jax.random.normal(jax.random.PRNGKey(1), (6, 53))
     h0 = 0.1 * jax.random.normal(jax.random.PRNGKey(2), (6, policy.nets.hidden_size))
-    h_ref, a_ref = jax.jit(policy.step)(h0, obs)
-    h, a = jax.jit(lambda w, h, o: evaluate.policy_step(policy.nets, w, h, o))(evaluate.policy_weights(policy), h0, obs)
+    x = (obs - policy.mean) / policy.std if policy.normalize else obs
+    x = x if policy.obs_clip is None else np.clip(x, -policy.obs_clip, policy.obs_clip)
+    h_ref, logits, _ = policy.nets.apply(policy.params, h0, x)
+    a_ref = policy.nets.dist.mode(logits) * np.asarray(policy.action_scale)
+    h, a = jax.jit(lambda w, h, o: checkpoint.apply_policy(policy.nets, w, h, o))(policy.weights(), h0, obs)
     np.testing.assert_allclose(np.asarray(h), np.asarray(h_ref), rtol=1e-5, atol=1e-6)
     np.testing.assert_allclose(np.asarray(a), np.asarray(a_ref), rtol=1e-5, atol=1e-6)
     assert np.all(np.abs(np.asarray(a)) <= np.array([0.6, 0.4]) + 1e-6)
@@ -323,3 +327,17 @@ def test_paired_counts_hand_made_episodes_and_skips_unmatched_starts(tmp_path, c
     assert evaluate.pair_text(next(p for p in pairs if "skipped" not in p)) == "1 / 3 / 0, p = 0.25"
     with pytest.raises(ValueError, match="ran other starts"):
         evaluate.pair_runs((tmp_path, "pgf_mappo"), (tmp_path, "vanilla_mappo"))
+
+
+def test_pid_episodes_on_cpu_are_pinned():
+    """One CPU row pinned: PID (Rule) on the 10x10 map, 8 episodes of evaluation seed 0. A change of
+    the simulator, the layer or the evaluator that moves any episode shows here (the GPU rows of
+    Table I are checked against results/eval/table1.json on the GPU machine, docs/results.md). The
+    values are the suite's, under its XLA flags (tests/conftest.py: LLVM optimisation level 0, which
+    rounds otherwise than the command lines' default)."""
+    if jax.default_backend() != "cpu":
+        pytest.skip("the pinned digests are the CPU's; a GPU plays other episodes")
+    rows, records = evaluate.evaluate(["pid"], sizes=[10], episodes=8, seed=0)
+    assert rows[0]["starts"] == "26f7771c1573260c"
+    assert [r["steps"] for r in records] == [39, 30, 173, 47, 39, 57, 408, 34]
+    assert rows[0]["episodes_digest"] == "e16315be92dbd8de"

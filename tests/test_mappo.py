@@ -442,23 +442,30 @@ def test_policy_loader_is_deterministic_and_matches_training_params(smoke_runs):
     assert not np.allclose(policy.step(h, far)[1], policy.step(h, farther)[1])
 
 
-def test_policy_driver_carries_the_hidden_state(smoke_runs):
-    """The renderers' stateless `act(state)` over a recurrent policy equals the explicit loop."""
+def test_policy_controller_in_the_shared_rollout_equals_a_python_loop(smoke_runs):
+    """The one rollout (`pgf_mjx.sim.rollout`) with a trained policy's controller steps exactly as a
+    Python loop of `Policy.step` does, holding the hidden state of an env that has ended."""
+    from pgf_mjx.sim.rollout import rollout
+
     _, full, _, _, _ = smoke_runs
     policy = checkpoint.load_policy(full)
-    env = FastEnv()
-    driver = checkpoint.PolicyDriver(env, policy)
-    state = driver.reset(jax.random.PRNGKey(7))
-    ref, h = env.reset(jax.random.PRNGKey(7)), policy.init(env.n_pursuers)
-    for _ in range(6):
-        state = driver.step(state, driver.act(state))
-        h, action = policy.step(h, ref.obs)
-        ref = env.step(ref, action)
-    np.testing.assert_allclose(state.hidden, h, atol=1e-6)
-    np.testing.assert_allclose(state.inner.pos, ref.pos, atol=1e-6)
-    assert not np.allclose(np.asarray(h), 0.0)
+    env, b = FastEnv(), 4
+    n = env.n_pursuers
+    s0 = jax.vmap(env.reset)(jax.random.split(jax.random.PRNGKey(7), b))
+    last, hidden, obs = jax.jit(lambda s: rollout(jax.vmap(env.step), policy.controller(n), s, 30, policy.init(b * n),
+                                                  lambda s, a, nxt: s.obs, freeze=False))(s0)
+    ref, h, done_seen = s0, policy.init(b * n), False
+    for t in range(30):
+        np.testing.assert_allclose(obs[t], ref.obs, atol=1e-6)
+        h2, action = policy.step(h, mappo.batchify(ref.obs))
+        h = jp.where(mappo.per_agent(ref.done, n)[:, None], h, h2)
+        done_seen |= bool(np.any(ref.done))
+        ref = jax.vmap(env.step)(ref, mappo.unbatchify(action, n))
+    np.testing.assert_allclose(hidden, h, atol=1e-6)
+    np.testing.assert_allclose(last.pos, ref.pos, atol=1e-6)
+    assert done_seen and not np.allclose(np.asarray(h), 0.0)  # episodes ended on the way (FastEnv: T_max 24)
     with pytest.raises(ValueError, match="observations"):
-        checkpoint.PolicyDriver(FastEnv(n_pursuers=2), policy)
+        policy.step(h, jp.zeros((3, 5)))
 
 
 def test_stage_reaches_the_env(smoke_runs):

@@ -259,6 +259,8 @@ def test_gif_is_small_one_palette_and_loops(tmp_path):
         for i in range(im.n_frames):
             im.seek(i)
             assert len(im.convert("RGB").getcolors(1 << 16)) <= 8
+    assert render.write_gif(tmp_path / "half.gif", iter(frames), stride=2) == 3  # frames 0, 2, 4
+    assert render.write_gif(tmp_path / "end.gif", iter(frames[:4]), stride=2) == 3  # 0, 2 and the last, 3
     with pytest.raises(ValueError, match="must end in .gif"):
         render.write_gif(tmp_path / "clip.mp4", iter(frames))
     with pytest.raises(ValueError, match="no frames"):

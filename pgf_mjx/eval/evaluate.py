@@ -70,54 +70,23 @@ def resolve(names: list[str], extra=()) -> list[str]:
     return out
 
 
-# -- policies as runtime data -------------------------------------------------------------------
-
-
-def policy_weights(policy) -> dict:
-    """The arrays of a `checkpoint.Policy` that differ between trained policies of one architecture
-    (parameters, observation statistics, clip), so one compiled rollout serves all of them."""
-    import jax.numpy as jp
-
-    d = policy.mean.shape[0]
-    mean, std = (policy.mean, policy.std) if policy.normalize else (jp.zeros((d,)), jp.ones((d,)))
-    clip = jp.inf if policy.obs_clip is None else float(policy.obs_clip)
-    return {"params": policy.params, "mean": mean, "std": std, "clip": jp.asarray(clip, jp.float32),
-            "scale": jp.asarray(policy.action_scale, jp.float32)}
-
-
-def policy_step(nets, w: dict, h, obs):
-    """`checkpoint.Policy.step` with the policy's arrays as arguments (same arithmetic)."""
-    import jax.numpy as jp
-    from brax.training.acme import running_statistics
-
-    x = running_statistics.normalize(obs, running_statistics.NestedMeanStd(mean=w["mean"], std=w["std"]))
-    x = jp.clip(x, -w["clip"], w["clip"])
-    h, logits, _ = nets.apply(w["params"], h, x)
-    return h, nets.dist.mode(logits) * w["scale"]
+# -- rollouts: one compiled rollout per (size, switches), policies as runtime data ------------------
 
 
 def make_policy_rollout(pe, nets, n: int, steps: int, record=None):
     """jit(weights, layout, pose, keys) -> the last state of `n` episodes of a recurrent policy
-    (finished episodes frozen, with their hidden state); with `record` (batched state after a
-    step -> pytree), (last state, the records of every step stacked on a leading time axis)."""
+    (`checkpoint.policy_controller`; finished episodes frozen, with their hidden state); with
+    `record` (batched state after a step -> pytree), (last state, the records of every step stacked
+    on a leading time axis)."""
     import jax
-    import jax.numpy as jp
 
-    from pgf_mjx.learn import mappo
-    from pgf_mjx.sim import wrappers
-
-    a = pe.n_pursuers
+    from pgf_mjx.learn.checkpoint import policy_controller
+    from pgf_mjx.sim.rollout import rollout
 
     def run(w, lay, pose, keys):
-        def body(carry, _):
-            s, h = carry
-            h2, action = policy_step(nets, w, h, mappo.batchify(s.obs))
-            nxt = wrappers.freeze_done(s, jax.vmap(pe.step)(s, mappo.unbatchify(action, a)))
-            h2 = jp.where(mappo.per_agent(s.done, a)[:, None], h, h2)
-            return (nxt, h2), None if record is None else record(nxt)
-
         s0 = jax.vmap(pe.reset_to)(lay, pose, keys)
-        (last, _), trace = jax.lax.scan(body, (s0, nets.initial_hidden(n * a)), None, steps)
+        last, _, trace = rollout(jax.vmap(pe.step), policy_controller(nets, w, pe.n_pursuers), s0, steps,
+                                 nets.initial_hidden(n * pe.n_pursuers), _keep(record))
         return last if record is None else (last, trace)
 
     return jax.jit(run)
@@ -129,17 +98,22 @@ def make_rule_rollout(pe, n: int, steps: int, record=None):
     import jax
 
     from pgf_mjx.guidance import pid
-    from pgf_mjx.sim import wrappers
+    from pgf_mjx.sim.rollout import rollout
+
+    def act(carry, s):
+        return carry, jax.vmap(lambda x: pid.pid_action(pe, x))(s)
 
     def run(w, lay, pose, keys):
-        def body(s, _):
-            nxt = wrappers.freeze_done(s, jax.vmap(pe.step)(s, jax.vmap(lambda x: pid.pid_action(pe, x))(s)))
-            return nxt, None if record is None else record(nxt)
-
-        last, trace = jax.lax.scan(body, jax.vmap(pe.reset_to)(lay, pose, keys), None, steps)
+        last, _, trace = rollout(jax.vmap(pe.step), act, jax.vmap(pe.reset_to)(lay, pose, keys), steps,
+                                 record=_keep(record))
         return last if record is None else (last, trace)
 
     return jax.jit(run)
+
+
+def _keep(record):
+    """A `record(state after a step)` as the rollout's `record(state, action, next state)`."""
+    return None if record is None else (lambda s, a, nxt: record(nxt))
 
 
 # -- the evaluation -----------------------------------------------------------------------------
@@ -223,7 +197,7 @@ class Evaluator:
             return {}
         if pe.observation_size != policy.mean.shape[0]:
             raise ValueError(f"the policy takes {policy.mean.shape[0]} observations, the env gives {pe.observation_size}")
-        return policy_weights(policy)
+        return policy.weights()
 
     def _fn(self, switches: dict, nets):
         key = (self.size, self.layouts, self.layout_set, self.family, tuple(sorted(self.env_overrides.items())),

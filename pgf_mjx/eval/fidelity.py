@@ -104,22 +104,21 @@ def pid_rollout_pairs(size: int, envs: int, steps: int, seed: int, family: str =
     """`physics_pairs` of a PID (Rule) rollout of `envs` episodes on `evaluate`'s starts of one
     size (episode i: layout i mod 50, spawn configuration i div 50, headings from `seed`)."""
     from pgf_mjx.guidance import pid
+    from pgf_mjx.sim.rollout import rollout
 
     pe = rule_eval.make_envs(size, 50, {}, {"layout_family": family} if family != "dense" else None)
     lay, pose = rule_eval.starts(pe, envs, seed)
     keys = jax.random.split(jax.random.PRNGKey(seed + 1), envs)
 
-    def body(s, _):
-        a = jax.vmap(lambda st: pid.pid_action(pe, st))(s)
-        nxt = jax.vmap(pe.step)(s, a)
-        return nxt, (s.env, a, nxt.env)
+    def act(carry, s):
+        return carry, jax.vmap(lambda st: pid.pid_action(pe, st))(s)
 
     @jax.jit
-    def rollout(lay, pose, keys):
+    def pairs(lay, pose, keys):  # every step as the env took it, ended episodes too (no freezing)
         s0 = jax.vmap(pe.reset_to)(lay, pose, keys)
-        return jax.lax.scan(body, s0, None, steps)[1]
+        return rollout(jax.vmap(pe.step), act, s0, steps, record=lambda s, a, nxt: (s.env, a, nxt.env), freeze=False)[2]
 
-    before, action, after = rollout(lay, pose, keys)
+    before, action, after = pairs(lay, pose, keys)
     return pe.env, physics_pairs(pe.env, before, action, after)
 
 

@@ -123,7 +123,7 @@ def run(pe, method: str, n: int, seed: int, steps: int):
     import numpy as np
 
     from pgf_mjx.guidance import pid
-    from pgf_mjx.sim import wrappers
+    from pgf_mjx.sim.rollout import rollout as run_episodes
 
     lay, pose = starts(pe, n, seed)
     keys = jax.random.split(jax.random.PRNGKey(seed + 1), n)
@@ -133,19 +133,15 @@ def run(pe, method: str, n: int, seed: int, steps: int):
             return pid.random_action(pe, key)
         return pid.pid_action(pe, s)
 
-    def body(carry, _):
-        s, key = carry
+    def act(key, s):  # the controller's carry: its PRNG key
         key, k = jax.random.split(key)
-        a = jax.vmap(policy)(s, jax.random.split(k, n))
-        nxt = jax.vmap(pe.step)(s, a)
-        # finished episodes stay as they ended
-        nxt = wrappers.freeze_done(s, nxt)
-        return (nxt, key), nxt.info["coverage"]
+        return key, jax.vmap(policy)(s, jax.random.split(k, n))
 
     @jax.jit
     def rollout(lay, pose, keys):
         s0 = jax.vmap(pe.reset_to)(lay, pose, keys)
-        (last, _), cov = jax.lax.scan(body, (s0, jax.random.PRNGKey(seed + 2)), None, steps)
+        last, _, cov = run_episodes(jax.vmap(pe.step), act, s0, steps, jax.random.PRNGKey(seed + 2),
+                                    lambda s, a, nxt: nxt.info["coverage"])
         return last, cov
 
     t0 = time.perf_counter()

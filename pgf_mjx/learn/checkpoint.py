@@ -43,7 +43,7 @@ from typing import Any
 import jax
 import jax.numpy as jp
 from brax.training.acme import running_statistics
-from flax import serialization, struct
+from flax import serialization
 from jaxtyping import Array, Float
 
 PART_BYTES = 15 * 2**20
@@ -328,13 +328,46 @@ class Policy:
         return self.nets.initial_hidden(batch)
 
     def step(self, h, obs):
+        """One deterministic step of the policy: `apply_policy` with this policy's `weights`."""
         if obs.shape[-1] != self.mean.shape[0]:
             raise ValueError(f"policy takes observations of size {self.mean.shape[0]}, got shape {obs.shape}")
-        if self.normalize:
-            obs = running_statistics.normalize(
-                obs, running_statistics.NestedMeanStd(mean=self.mean, std=self.std), max_abs_value=self.obs_clip)
-        h, logits, _ = self.nets.apply(self.params, h, obs)
-        return h, self.nets.dist.mode(logits) * jp.asarray(self.action_scale, jp.float32)
+        return apply_policy(self.nets, self.weights(), h, obs)
+
+    def weights(self) -> dict:
+        """The arrays that differ between trained policies of one architecture (parameters,
+        observation statistics, clip, action scale): as a jitted function's argument, one compile
+        serves all of them."""
+        d = self.mean.shape[0]
+        mean, std = (self.mean, self.std) if self.normalize else (jp.zeros((d,)), jp.ones((d,)))
+        clip = jp.inf if self.obs_clip is None else float(self.obs_clip)
+        return {"params": self.params, "mean": mean, "std": std, "clip": jp.asarray(clip, jp.float32),
+                "scale": jp.asarray(self.action_scale, jp.float32)}
+
+    def controller(self, n_agents: int):
+        """`policy_controller` of this policy (its weights as constants)."""
+        return policy_controller(self.nets, self.weights(), n_agents)
+
+
+def apply_policy(nets, w: dict, h, obs):
+    """(hidden, action) of the deterministic policy (the tanh of the Gaussian mean) with its arrays
+    `w` (`Policy.weights`) as arguments: obs (batch, obs_size), agents folded into the batch."""
+    x = running_statistics.normalize(obs, running_statistics.NestedMeanStd(mean=w["mean"], std=w["std"]))
+    x = jp.clip(x, -w["clip"], w["clip"])
+    h, logits, _ = nets.apply(w["params"], h, x)
+    return h, nets.dist.mode(logits) * w["scale"]
+
+
+def policy_controller(nets, w: dict, n_agents: int):
+    """A recurrent policy as a controller of `pgf_mjx.sim.rollout.rollout`, `(hidden, states) ->
+    (hidden, actions)` on a batch of envs (hidden: (envs * n_agents, hidden_size), from
+    `nets.initial_hidden`); an env that has ended keeps its agents' hidden state."""
+    from pgf_mjx.learn.agents import batchify, per_agent, unbatchify
+
+    def act(h, s):
+        h2, action = apply_policy(nets, w, h, batchify(s.obs))
+        return jp.where(per_agent(s.done, n_agents)[:, None], h, h2), unbatchify(action, n_agents)
+
+    return act
 
 
 def _read_info(path: Path) -> dict:
@@ -424,63 +457,3 @@ def _layer_config(policy: Policy):
         return pgf_config_from_dict(record)
     except (TypeError, ValueError) as e:
         raise ValueError(f"{policy.path}/policy.json: its layer_config does not rebuild today's PGFConfig: {e}") from None
-
-
-@struct.dataclass
-class DrivenState:
-    """An env state with the policy's hidden state beside it (`PolicyDriver`)."""
-
-    inner: Any
-    hidden: Float[Array, "n hs"]
-
-    # the guidance layer's fields, for renderers and evaluators
-    @property
-    def env(self):
-        return self.inner.env
-
-    @property
-    def done(self):
-        return self.inner.done
-
-    @property
-    def obs(self):
-        return self.inner.obs
-
-    @property
-    def hfsm(self):
-        return self.inner.hfsm
-
-    @property
-    def belief(self):
-        return self.inner.belief
-
-    @property
-    def path(self):
-        return self.inner.path
-
-    @property
-    def waypoint(self):
-        return self.inner.waypoint
-
-
-class PolicyDriver:
-    """An env driven by a recurrent `Policy` through a stateless `act(state)`, for code that rolls
-    out `state -> action` functions (the renderers): the state carries the GRU state, `act` reads
-    the action off it and `step` advances both (the network runs twice per step; both are the
-    same deterministic function of the same inputs)."""
-
-    def __init__(self, env, policy: Policy):
-        if env.observation_size != policy.mean.shape[0]:
-            raise ValueError(f"the policy takes {policy.mean.shape[0]} observations, the env gives {env.observation_size}")
-        self.env = env
-        self.policy = policy
-
-    def reset(self, key: jax.Array) -> DrivenState:
-        return DrivenState(inner=self.env.reset(key), hidden=self.policy.init(self.env.n_pursuers))
-
-    def act(self, state: DrivenState):
-        return self.policy.step(state.hidden, state.inner.obs)[1]
-
-    def step(self, state: DrivenState, action) -> DrivenState:
-        hidden, _ = self.policy.step(state.hidden, state.inner.obs)
-        return DrivenState(inner=self.env.step(state.inner, action), hidden=hidden)

@@ -46,31 +46,12 @@ from jax.sharding import Mesh, NamedSharding, PartitionSpec as P
 from jaxtyping import Array, Bool, Float, Int
 
 from pgf_mjx.guidance import curriculum
+from pgf_mjx.learn.agents import batchify, per_agent, unbatchify  # noqa: F401  (part of this module's API)
 from pgf_mjx.learn.networks import Networks, make_networks
 from pgf_mjx.learn.config import (  # noqa: F401  (part of this module's API)
     MAP_SWITCHES, PGF_SWITCHES, PRESETS, TrainConfig, make_train_config, make_training,
 )
 from pgf_mjx.sim.base import LearnerEnv, missing_members
-
-
-# -- agents folded into the batch ---------------------------------------------------------------
-
-
-def batchify(x: Float[Array, "b n ..."]) -> Float[Array, "bn ..."]:
-    """(envs, agents, ...) -> (envs * agents, ...): row `env * n_agents + agent`."""
-    return x.reshape((x.shape[0] * x.shape[1],) + x.shape[2:])
-
-
-def unbatchify(x: Float[Array, "bn ..."], n_agents: int) -> Float[Array, "b n ..."]:
-    """Inverse of `batchify`."""
-    if x.shape[0] % n_agents:
-        raise ValueError(f"leading axis {x.shape[0]} is not a multiple of n_agents={n_agents}")
-    return x.reshape((x.shape[0] // n_agents, n_agents) + x.shape[1:])
-
-
-def per_agent(x: Float[Array, "b ..."], n_agents: int) -> Float[Array, "bn ..."]:
-    """An env-level array (done, terminated, ...) repeated for each agent, in `batchify`'s order."""
-    return batchify(jp.broadcast_to(x[:, None], (x.shape[0], n_agents) + x.shape[1:]))
 
 
 # -- state --------------------------------------------------------------------------------------

@@ -68,6 +68,6 @@ class VmapWrapper:
 
 def freeze_done(state, nxt):
     """`nxt` with the environments already done in `state` kept as they ended (a batch of
-    episodes run without auto-reset, each frozen at its last step)."""
-    done = state.done
-    return jax.tree.map(lambda a, b: jp.where(done.reshape((-1,) + (1,) * (a.ndim - 1)), b, a), nxt, state)
+    episodes, or one, run without auto-reset, each frozen at its last step)."""
+    done = state.done  # (batch,) or, for one episode, ()
+    return jax.tree.map(lambda a, b: jp.where(done.reshape(done.shape + (1,) * (a.ndim - done.ndim)), b, a), nxt, state)

@@ -272,6 +272,29 @@ class Trace:
 Policy = Callable[[Any], Array]  # state -> (n, 2) action [dtheta, dv]
 
 
+@dataclasses.dataclass(frozen=True)
+class Controller:
+    """A controller with a carry (`pgf_mjx.sim.rollout`): `act(carry, state) -> (carry, action)` from
+    `init(state)`, e.g. a recurrent policy's hidden state. A plain `Policy` has no carry."""
+
+    act: Callable[[Any, Any], tuple[Any, Array]]
+    init: Callable[[Any], Any] = lambda state: None
+
+
+def as_controller(policy: "Policy | Controller") -> Controller:
+    return policy if isinstance(policy, Controller) else Controller(lambda carry, state: (carry, policy(state)))
+
+
+def policy_controller(policy: Any, n_pursuers: int) -> Controller:
+    """A trained `checkpoint.Policy` on one episode: its GRU state is the carry (held once the episode ends)."""
+
+    def act(h, state):
+        h2, action = policy.step(h, state.obs)
+        return jp.where(state.done, h, h2), action
+
+    return Controller(act, lambda state: policy.init(n_pursuers))
+
+
 def _env_state(state: Any) -> Any:
     """The simulator `State` inside `state` (itself, or `.env` of a guidance-layer state)."""
     return state.env if hasattr(state, "env") and hasattr(state.env, "pose") else state
@@ -308,14 +331,14 @@ def _step_fields(state: Any) -> dict[str, Any]:
     }
 
 
-def make_rollout(env: Any, policy: Policy, steps: int) -> Callable[[jax.Array], Trace]:
+def make_rollout(env: Any, policy: "Policy | Controller", steps: int) -> Callable[[jax.Array], Trace]:
     """A pure function `key -> Trace` of one episode of `steps` control steps (jit/vmap it).
 
     Args:
       env: a `PursuitEnv`, or any env with `reset(key)` and `step(state, action)` whose state is
         the simulator `State` or holds it as `.env` (the guidance layer's `PGFState`, whose
         `.hfsm`, `.path`, `.waypoint` and `.belief` then fill the trace's guidance fields).
-      policy: state -> (n, 2) action; traced inside the scan.
+      policy: state -> (n, 2) action, or a `Controller`; traced inside the scan.
       steps: control steps to record (the state freezes once the episode ends).
     """
     limit = base_env(env).cfg.max_steps
@@ -323,16 +346,15 @@ def make_rollout(env: Any, policy: Policy, steps: int) -> Callable[[jax.Array], 
         raise ValueError(f"steps must be an int in [1, {limit}] (the env's max_steps), got {steps!r}")
     steps = int(steps)
 
-    def body(state, _):
-        nxt = env.step(state, policy(state))
-        ended = _env_state(state).done
-        # finished episodes stay finished (no auto-reset): the capture picture stays on screen
-        nxt = jax.tree.map(lambda new, old: jp.where(ended, old, new), nxt, state)
-        return nxt, _step_fields(nxt)
+    from pgf_mjx.sim.rollout import rollout as run_episode
+
+    ctl = as_controller(policy)
 
     def rollout(key: jax.Array) -> Trace:
         state = env.reset(key)
-        last, per_step = jax.lax.scan(body, state, None, steps)
+        # finished episodes stay finished (no auto-reset): the capture picture stays on screen
+        last, _, per_step = run_episode(env.step, ctl.act, state, steps, ctl.init(state),
+                                        lambda s, a, nxt: _step_fields(nxt))
         first = _step_fields(state)
         fields = jax.tree.map(lambda a, b: jp.concatenate([a[None], b]), first, per_step)
         s = _env_state(last)
@@ -349,12 +371,12 @@ def make_rollout(env: Any, policy: Policy, steps: int) -> Callable[[jax.Array], 
     return rollout
 
 
-def record(env: Any, policy: Policy, key: jax.Array, steps: int) -> Trace:
+def record(env: Any, policy: "Policy | Controller", key: jax.Array, steps: int) -> Trace:
     """One jitted episode rollout, returned on the host (NumPy arrays). See `make_rollout`."""
     return jax.device_get(jax.jit(make_rollout(env, policy, steps))(key))
 
 
-def record_batch(env: Any, policy: Policy, keys: jax.Array, steps: int) -> Trace:
+def record_batch(env: Any, policy: "Policy | Controller", keys: jax.Array, steps: int) -> Trace:
     """A batch of episodes (one per key, `jit(vmap)`), returned on the host with a leading batch
     axis; `trace.episode(b)` picks one."""
     keys = jp.asarray(keys)
@@ -375,7 +397,7 @@ def episode_env(size: int, layout_index: int = 0, family: str = "dense") -> Any:
 
 
 def make_policy(env: Any, controller: str = "search", checkpoint: str | os.PathLike | None = None,
-                layer: str | None = None) -> tuple[Any, Policy]:
+                layer: str | None = None) -> tuple[Any, "Policy | Controller"]:
     """The env to roll out and the policy of a named controller, for the CLIs.
 
     Args:
@@ -384,7 +406,7 @@ def make_policy(env: Any, controller: str = "search", checkpoint: str | os.PathL
         "pid" (the guidance layer's PID rule controller on `pgf_mjx.guidance.pgf.PGFEnv`).
       checkpoint: a trained policy folder (policy.msgpack + policy.json, e.g. checkpoints/pgf_mappo);
         given, it replaces `controller` and runs on the guidance layer with the switches it was
-        trained with (deterministic actions, `checkpoint.PolicyDriver`).
+        trained with (deterministic actions, `policy_controller`).
       layer: "current" runs a policy of an earlier guidance layer on today's (`--layer current`).
 
     Returns:
@@ -403,8 +425,9 @@ def make_policy(env: Any, controller: str = "search", checkpoint: str | os.PathL
         except FileNotFoundError as err:
             raise ValueError(str(err)) from err
         pgf_env = pgf.PGFEnv(env, pgf.make_pgf_config(**policy.layer_switches(layer == "current")))
-        driver = ckpt.PolicyDriver(pgf_env, policy)
-        return driver, driver.act
+        if pgf_env.observation_size != policy.mean.shape[0]:
+            raise ValueError(f"the policy takes {policy.mean.shape[0]} observations, the env gives {pgf_env.observation_size}")
+        return pgf_env, policy_controller(policy, pgf_env.n_pursuers)
     if controller == "search":
         from pgf_mjx.sim import scripted
 
@@ -843,22 +866,30 @@ def write_video(path: str | os.PathLike, frames: Iterable[np.ndarray], fps: floa
 
 
 def write_gif(path: str | os.PathLike, frames: Iterable[np.ndarray], fps: float = 10.0, width: int = 256,
-              colours: int = 32) -> int:
-    """Writes frames as a looping animated GIF, each scaled to `width` pixels and drawn from one
-    palette of `colours` colours (a README-sized file), and returns how many it wrote."""
+              colours: int = 32, stride: int = 1) -> int:
+    """Writes every `stride`-th frame (and the last) as a looping animated GIF, each scaled to `width`
+    pixels and drawn from one palette of `colours` colours (a README-sized file), and returns how
+    many it wrote."""
     path = Path(path)
     if path.suffix.lower() != ".gif":
         raise ValueError(f"GIF path must end in .gif, got {path}")
-    if not fps > 0 or width < 16 or not 2 <= colours <= 256:
-        raise ValueError(f"fps must be > 0, width >= 16 and colours in [2, 256], got {fps}, {width}, {colours}")
+    if not fps > 0 or width < 16 or not 2 <= colours <= 256 or stride < 1:
+        raise ValueError(f"fps must be > 0, width >= 16, colours in [2, 256] and stride >= 1, got {fps}, {width}, "
+                         f"{colours}, {stride}")
     from PIL import Image
 
-    images = []
-    for image in frames:
-        im = Image.fromarray(np.asarray(image))
-        images.append(im.resize((width, max(1, round(im.height * width / im.width))), Image.LANCZOS))
+    images, last = [], None
+    for i, image in enumerate(frames):
+        last = image
+        if i % stride == 0:
+            images.append(np.asarray(image))
+            last = None
+    if last is not None:  # the capture frame ends the clip whatever the stride
+        images.append(np.asarray(last))
     if not images:
         raise ValueError("no frames to write")
+    images = [Image.fromarray(a) for a in images]
+    images = [im.resize((width, max(1, round(im.height * width / im.width))), Image.LANCZOS) for im in images]
     # one palette for the whole clip, from a strip of frames across it: no flicker between frames
     sample = Image.new("RGB", (width, images[0].height * min(8, len(images))))
     for i, im in enumerate(images[:: max(1, len(images) // 8)][:8]):
@@ -878,8 +909,10 @@ def export_episode(
     camera: str = "top",
     fps: float = 10.0,
     show_progress: bool = True,
+    stride: int = 1,
 ) -> int:
-    """Writes one episode (steps 0..length) as an mp4, or a .gif (`write_gif`), and returns its frame count."""
+    """Writes one episode (steps 0..length) as an mp4, or a .gif (`write_gif`, every `stride`-th step),
+    and returns its frame count."""
     if camera not in CAMERAS:
         raise ValueError(f"camera must be one of {CAMERAS}, got {camera!r}")
     total = trace.length() + 1
@@ -887,7 +920,7 @@ def export_episode(
     if show_progress:
         frames = progress(frames, total, desc=f"rendering {Path(path).name}")
     if Path(path).suffix.lower() == ".gif":
-        return write_gif(path, frames, fps)
+        return write_gif(path, frames, fps, stride=stride)
     return write_video(path, frames, fps)
 
 
