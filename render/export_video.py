@@ -3,7 +3,7 @@
     python render/export_video.py --size 20 --seed 0 --out episode.mp4
     python render/export_video.py --size 20 --seed 0 --camera both --out episode_both.mp4
     python render/export_video.py --size 10 --episodes 16 --steps 200 --out grid.mp4
-    python render/export_video.py --size 20 --checkpoint checkpoints/pgf_mappo --layer current --out docs/media/capture.gif
+    python render/export_video.py --size 20 --checkpoint checkpoints/pgf_mappo --layer current --width 512 --height 512 --stride 2 --fps 5 --out docs/media/capture.gif
     python render/export_video.py --size 20 --seed 0 --steps 32 --out frame.png   # frame only
     python render/export_video.py --size 20 --seed 0 --steps 32 --out egl.png --compare cpu.png
 
@@ -46,6 +46,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--camera", default="top", choices=["top", "chase", "both"])
     p.add_argument("--chase-agent", type=int, default=0, help="pursuer the chase camera follows")
     p.add_argument("--fps", type=float, default=10.0, help="frames per second (one frame per 0.2 s step)")
+    p.add_argument("--stride", type=int, default=1, help="with a .gif --out: one frame every N steps (a smaller file)")
     p.add_argument("--frame", type=int, default=-1, help="with a .png --out: the step to draw (-1: last)")
     p.add_argument("--compare", default=None, help="with a .png --out: reference PNG to compare against")
     p.add_argument("--no-fov", action="store_true", help="hide the FOV discs")
@@ -64,6 +65,8 @@ def check_args(args: argparse.Namespace) -> None:
     suffix = Path(args.out).suffix.lower()
     if suffix not in (".mp4", ".gif", ".png"):
         raise ValueError(f"--out must end in .mp4 (video), .gif (a 256 px, 32-colour clip) or .png (one frame), got {args.out}")
+    if args.stride < 1 or (args.stride > 1 and suffix != ".gif"):
+        raise ValueError(f"--stride takes N >= 1 and a .gif --out, got {args.stride} and {args.out}")
     if args.episodes < 1:
         raise ValueError(f"--episodes must be >= 1, got {args.episodes}")
     if args.episodes > 1 and (suffix != ".mp4" or args.camera != "top"):
@@ -128,7 +131,8 @@ def main(argv: list[str] | None = None) -> None:
                 write_frame(render, renderer, trace, args)
                 n = 1
             else:
-                n = render.export_episode(renderer, trace, args.out, args.camera, args.fps, not args.no_progress)
+                n = render.export_episode(renderer, trace, args.out, args.camera, args.fps, not args.no_progress,
+                                          args.stride)
     t2 = time.perf_counter()
     print(f"{args.size} m arena ({args.family}), layout {args.layout}, seed {args.seed}, {args.controller if args.checkpoint is None else args.checkpoint}: "
           f"{summary}")
