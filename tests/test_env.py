@@ -155,3 +155,20 @@ def test_bad_input_fails_clearly(train_env):
         make_config(arena_size=20.0, layout_set="eval", layout_family="maze")
     with pytest.raises(ValueError, match="the 10 m training map is one fixed layout"):
         make_config(layout_family="boulders")
+
+
+def test_the_envs_and_wrappers_implement_the_contract(train_env):
+    """`pgf_mjx.sim.base`: the simulator and its wrappers are `Env`s; the PGF env and FastEnv, which a
+    learner trains, are `LearnerEnv`s; the simulator alone is not (it has no observation)."""
+    from pgf_mjx.guidance.pgf import PGFEnv
+    from pgf_mjx.learn.fast_env import FastEnv
+    from pgf_mjx.sim.base import Env, LearnerEnv, missing_members
+
+    env = train_env.env
+    for e in (env, wrappers.AutoResetWrapper(env), wrappers.VmapWrapper(env)):
+        assert isinstance(e, Env) and (e.action_scale, e.max_steps) == ((0.6, 0.4), 512)
+    assert not isinstance(env, LearnerEnv) and missing_members(env, LearnerEnv) == ["observation_size", "with_stage"]
+    pgf = PGFEnv(env)
+    for e in (pgf, FastEnv()):
+        assert isinstance(e, LearnerEnv)
+    assert (pgf.observation_size, pgf.action_scale, pgf.max_steps) == (53, env.action_scale, env.max_steps)

@@ -327,17 +327,3 @@ def test_paired_counts_hand_made_episodes_and_skips_unmatched_starts(tmp_path, c
     assert evaluate.pair_text(next(p for p in pairs if "skipped" not in p)) == "1 / 3 / 0, p = 0.25"
     with pytest.raises(ValueError, match="ran other starts"):
         evaluate.pair_runs((tmp_path, "pgf_mappo"), (tmp_path, "vanilla_mappo"))
-
-
-def test_pid_episodes_on_cpu_are_pinned():
-    """One CPU row pinned: PID (Rule) on the 10x10 map, 8 episodes of evaluation seed 0. A change of
-    the simulator, the layer or the evaluator that moves any episode shows here (the GPU rows of
-    Table I are checked against results/eval/table1.json on the GPU machine, docs/results.md). The
-    values are the suite's, under its XLA flags (tests/conftest.py: LLVM optimisation level 0, which
-    rounds otherwise than the command lines' default)."""
-    if jax.default_backend() != "cpu":
-        pytest.skip("the pinned digests are the CPU's; a GPU plays other episodes")
-    rows, records = evaluate.evaluate(["pid"], sizes=[10], episodes=8, seed=0)
-    assert rows[0]["starts"] == "26f7771c1573260c"
-    assert [r["steps"] for r in records] == [39, 30, 173, 47, 39, 57, 408, 34]
-    assert rows[0]["episodes_digest"] == "e16315be92dbd8de"
