@@ -1,20 +1,17 @@
 """The XLA flags every command line of the project sets before JAX starts (JAX reads `XLA_FLAGS` once).
 
 - `--xla_cpu_enable_concurrency_optimized_scheduler=false`: without it `jit(vmap(mjx.step))` can hang on a
-  2-core CPU (MJX_NOTES.md).
+  2-core CPU.
 - `--xla_gpu_autotune_level=0`: on a GPU, XLA otherwise times candidate kernels for each fusion when a process
   compiles and keeps the fastest. The pick changes from one process to the next, the rounding with it, and a
-  rollout of 512 steps turns rounding into other episodes: the same policy, code and starts gave Table I 20x20
-  rows from 54.0% to 65.5% in separate H100 processes (results/screens/gpu_determinism/README.md). With
-  autotuning off, every process compiles the same kernels and plays the same episodes (three processes on two
-  machines), and the rollouts run about 10% slower.
+  rollout of 512 steps turns rounding into other episodes (docs/results.md, "How far one run can move"). With
+  autotuning off, every process compiles the same kernels and plays the same episodes, a little slower.
 
 A flag that `XLA_FLAGS` already names keeps the caller's value, e.g. `XLA_FLAGS=--xla_gpu_autotune_level=4`
 (XLA's own default) for autotuned kernels. The trainer (`train/mjx_train.py`) and the timing CLIs (`bench`,
 `breakdown`, `compute_time`) keep XLA's autotuning unless told otherwise (`autotune=True` below): they measure or
-need speed, and their recorded figures were measured with it. Without it training is reproducible but slow: two
-16-update trainings from the same policy and seed wrote byte-identical policy files at 39k env-steps/s, against
-81k with autotuning, whose policy differed (one H100; results/screens/gpu_determinism/README.md).
+need speed, and their recorded figures were measured with it. Without it training is reproducible but slower
+(docs/training.md, "Determinism").
 `train/mjx_train.py --deterministic`, or `XLA_FLAGS=--xla_gpu_autotune_level=0` for any of them, gives the
 evaluation's kernels.
 """

@@ -1,7 +1,7 @@
 """How far one method's evaluation outcomes move when its starts change by rounding-sized amounts.
 
-    python -m research.sensitivity --method pid --size 20 --nudge 1e-6 1e-3 --out results/screens/heading_nudge_pid_20
-    python -m research.sensitivity --method pid --size 20 --tf32 --out results/screens/tf32_pid_20   # TF32-rounded products
+    python -m research.sensitivity --method pid --size 20 --nudge 1e-6 1e-3 --out /tmp/nudge_pid_20
+    python -m research.sensitivity --method pid --size 20 --tf32 --out /tmp/tf32_pid_20   # TF32-rounded products
     python -m research.sensitivity --method pgf_mappo --checkpoints checkpoints/chunk2/los --layer current --size 20 --nudge 1e-6 --out /tmp/nudge
 
 Runs the method on `evaluate`'s starts (same layouts, spawns, evader keys and --seed; the same

@@ -29,7 +29,7 @@ def test_committed_checkpoint_loads_and_its_step_normalises_as_trained(name):
     network on the observations normalised and clipped by hand."""
     policy = checkpoint.load_policy(ROOT / "checkpoints" / name)
     assert policy.mean.shape == (53,)
-    base = name.rsplit("/", 1)[-1]  # ft20/euclidean: the euclidean method, fine-tuned
+    base = name.rsplit("/", 1)[-1]  # chunk2/euclidean: the euclidean method, fine-tuned
     methods = [m for m, spec in evaluate.METHODS.items() if spec.checkpoint == base and not spec.switches]
     assert methods, f"checkpoints/{name}: no method of evaluate.METHODS uses a policy named {base}"
     from pgf_mjx.learn import mappo
@@ -40,7 +40,7 @@ def test_committed_checkpoint_loads_and_its_step_normalises_as_trained(name):
         layer = mappo.make_training("table1", method=m)[0].cfg if m in TRAINED else None
         want = {k: getattr(layer, k) for k in mappo.PGF_SWITCHES} if layer is not None else None
         if want is not None:
-            if "los" in name.split("/")[:-1]:  # ft20/los/, chunk2/los/
+            if "los" in name.split("/")[:-1]:  # chunk2/los/
                 want = {**want, "line_of_sight": True}
             assert policy.pgf_switches == want, (m, policy.pgf_switches)
     obs = 3.0 * jax.random.normal(jax.random.PRNGKey(1), (6, 53))

@@ -15,7 +15,7 @@ DT = 0.2
 
 
 def spec_kinematics(pose, speed, action, v_max=1.2):
-    """SPEC: theta += dtheta; v = clip(v + dv, 0, v_max); x += v cos(theta) dt (new theta and v)."""
+    """the paper: theta += dtheta; v = clip(v + dv, 0, v_max); x += v cos(theta) dt (new theta and v)."""
     dtheta = np.clip(action[0], -0.6, 0.6)
     dv = np.clip(action[1], -0.4, 0.4)
     theta = pose[2] + dtheta

@@ -11,10 +11,9 @@
 
 On a GPU, training keeps XLA's kernel autotuning by default: the fastest kernels, picked anew by each process, so
 two runs of one command and seed give different policies. --deterministic turns autotuning off
-(`--xla_gpu_autotune_level=0`, as the evaluation does): two 16-update trainings from one policy and seed then
-wrote byte-identical policy files, at about half the env steps per second (39k against 81k on one H100,
-results/screens/gpu_determinism/README.md; tested on one H100 machine, not across cards). Give it again with
---resume, or the continued run compiles autotuned kernels. The flag changes nothing on a CPU.
+(`--xla_gpu_autotune_level=0`, as the evaluation does): repeated runs then write the same policy, at about half
+the speed (docs/training.md, "Determinism"). Give it again with --resume, or the continued run compiles
+autotuned kernels. The flag changes nothing on a CPU.
 
 KEY=VALUE overrides set `pgf_mjx.learn.config.TrainConfig` fields; `env.KEY` sets a field of the training env's
 `EnvConfig` and `layer.KEY` one of its `PGFConfig` (`layer.reward.sighting=500`); unknown keys are an error. The run
@@ -49,7 +48,7 @@ def main(argv=None) -> dict:
     sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
     from pgf_mjx import xla_flags
 
-    # before JAX starts: the CPU scheduler flag (MJX_NOTES.md); unless --deterministic, training keeps XLA's GPU
+    # before JAX starts: the CPU scheduler flag (pgf_mjx/xla_flags.py); unless --deterministic, training keeps XLA's GPU
     # autotuning, faster than the evaluation's fixed kernels (pgf_mjx/xla_flags.py)
     xla_flags.set_defaults(autotune=not args.deterministic)
     from pgf_mjx import cli

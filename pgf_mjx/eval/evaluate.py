@@ -1,10 +1,10 @@
 """Table I: every method on the same evaluation maps, spawns and keys.
 
-    python -m pgf_mjx.evaluate --methods all --sizes 10 15 20 --episodes 200 --out results/eval
+    python -m pgf_mjx.evaluate --methods all --sizes 10 15 20 --episodes 200 --layer current --out results/eval
     python -m pgf_mjx.evaluate --methods pgf_mappo --policy pgf_mappo=runs/table1/pgf_mappo --out results/other   # another checkpoint
     python -m pgf_mjx.evaluate --methods all mine --policy mine=runs/mine   # an extra row
     python -m pgf_mjx.evaluate --methods pgf_mappo pid --sizes 20 --layout-set dev   # choose: results/eval_dev
-    python -m pgf_mjx.evaluate --methods pid pgf_mappo euclidean vanilla_mappo --checkpoints checkpoints/ft20 --out results/ft20   # the 20x20 fine-tunes
+    python -m pgf_mjx.evaluate --methods pid pgf_mappo --checkpoints checkpoints/chunk2/los --layer current --out DIR   # a 20x20 fine-tune
     python -m pgf_mjx.evaluate --methods pgf_mappo swapped --policy swapped=checkpoints/pgf_mappo \
         --switch swapped:guidance=euclidean --layout-set dev --out /tmp/swap   # a policy on another layer setting
     python -m pgf_mjx.evaluate --methods pgf_mappo euclidean --sizes 20 15 --family boulders   # results/eval_boulders

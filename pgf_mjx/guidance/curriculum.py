@@ -1,6 +1,6 @@
 """The 5-stage curriculum as data (PGF-MAPPO, Methodology E; all stages on the fixed 10x10 map).
 
-Values the paper leaves open are the project's choice (marked * in SPEC.md): evader 1.0 m/s in
+Values the paper leaves open are the project's choice (docs/training.md, "Segments and curriculum"): evader 1.0 m/s in
 stages 1-3, stage 3's penalties as stages 1-2, stage 4's R_fov 2.0 m, exploration scale 1 except
 the "boosted" stage 3 (x2). A stage is picked by a traced index, so the env step never recompiles
 when the curriculum advances.

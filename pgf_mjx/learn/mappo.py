@@ -3,7 +3,7 @@
 Taken from Brax as they are: the running observation statistics (`acme.running_statistics`), the
 tanh-Gaussian action distribution (`distribution.NormalTanhDistribution`), GAE
 (`ppo.losses.compute_gae`, with its truncation handling) and the clipped-surrogate loss structure.
-Changed for a recurrent, multi-agent policy (see MJX_NOTES.md, "Brax PPO 0.14.2"):
+Changed for a recurrent, multi-agent policy (docs/training.md, "What comes from Brax and what changed"):
 
 - agents are folded into the batch by one `batchify` / `unbatchify` / `per_agent` trio: the
   sequence index is `env * n_agents + agent` for observations, actions, rewards, dones and hidden

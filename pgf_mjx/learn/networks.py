@@ -1,4 +1,4 @@
-"""The shared recurrent actor-critic of PGF-MAPPO (SPEC.md, "Policy").
+"""The shared recurrent actor-critic of PGF-MAPPO (docs/training.md, "Network").
 
 One trunk, shared by actor and critic: a 2-layer MLP (512 units, LayerNorm, Tanh) and a GRU (512),
 then two linear heads: the actor's Gaussian parameters (mean and pre-softplus scale, as Brax's

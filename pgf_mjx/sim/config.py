@@ -1,4 +1,5 @@
-"""Typed configuration of the simulator. Every number of SPEC.md lives here with its default."""
+"""Typed configuration of the simulator: every number of the paper and of the project's choices, with
+its default (docs/simulation.md)."""
 
 from __future__ import annotations
 
@@ -31,7 +32,7 @@ class EnvConfig:
     control_dt: float = 0.2
     n_substeps: int = 4
     max_steps: int = 512
-    # action model (SPEC: a = [dtheta, dv])
+    # action model (the paper: a = [dtheta, dv])
     max_turn: float = 0.6  # rad per control step
     max_accel: float = 0.4  # m/s per control step
     pursuer_v_max: float = 1.2

@@ -59,7 +59,7 @@ class Metrics:
 class State:
     data: mjx.Data  # MJX data of the last substep (every substep recomputes its kinematics)
     pose: Float[Array, "r 3"]  # [x, y, theta] per robot, r = n_pursuers + 1 (evader last)
-    speed: Float[Array, " r"]  # forward speed per robot (the v of SPEC's state [x, y, theta, v])
+    speed: Float[Array, " r"]  # forward speed per robot (the v of the paper's state [x, y, theta, v])
     layout: Int[Array, ""]  # index into the env's layout bank
     params: EnvParams
     sensors: Sensors

@@ -1,7 +1,7 @@
 """Differential-drive robots in MJX: the paper's action model, contacts, impact damping, repulsion.
 
 Each robot is one body with slide-x, slide-y and hinge-yaw joints and a sphere collider. Once per
-0.2 s control step the action a = [dtheta, dv] sets the heading and the forward speed (SPEC:
+0.2 s control step the action a = [dtheta, dv] sets the heading and the forward speed (the paper:
 theta <- theta + dtheta, v <- clip(v + dv, 0, v_max)); the body velocity is set along the new
 heading and MJX integrates the step in `n_substeps` substeps. In free space nothing acts on the body,
 so x <- x + v cos(theta) dt exactly and the lateral (body-y) velocity is 0: the robot is
