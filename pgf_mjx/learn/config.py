@@ -193,10 +193,10 @@ def _resolve(preset: str, overrides: dict[str, Any] | None, method: str | None, 
         raise ValueError(f"unknown TrainConfig keys {unknown}; valid keys: {sorted(fields)} "
                          "(env.KEY for EnvConfig, layer.KEY for PGFConfig)")
     cfg = TrainConfig(**_checked(TrainConfig, {k: _coerced(fields[k], v) for k, v in train.items()}))
-    if kind == "pgf":  # the env's own checks, before anything is built
-        training_env_config(**env)
-        training_layer_config(cfg, **layer)
-    return kind, env, layer, cfg
+    if kind == "fast":
+        return kind, None, None, cfg
+    # the env's own configs, checked by their own constructors before anything is built
+    return kind, training_env_config(**env), training_layer_config(cfg, **layer), cfg
 
 
 def training_env_config(**overrides: Any):
@@ -225,7 +225,7 @@ def make_training(preset: str = "default", overrides: dict[str, Any] | None = No
     """(env, TrainConfig) of a preset, then a method's settings (`methods.METHODS`), then
     `overrides` and `kw` (keys as in the module's docstring; values parsed, e.g. by
     `cli.parse_overrides`). Unknown presets, methods or keys fail with the valid ones."""
-    kind, env, layer, cfg = _resolve(preset, overrides, method, kw)
+    kind, env_cfg, layer_cfg, cfg = _resolve(preset, overrides, method, kw)
     if kind == "fast":
         from pgf_mjx.learn.fast_env import FastEnv
 
@@ -233,4 +233,4 @@ def make_training(preset: str = "default", overrides: dict[str, Any] | None = No
     from pgf_mjx.guidance.pgf import PGFEnv
     from pgf_mjx.sim.env import PursuitEnv
 
-    return PGFEnv(PursuitEnv(training_env_config(**env)), training_layer_config(cfg, **layer)), cfg
+    return PGFEnv(PursuitEnv(env_cfg), layer_cfg), cfg
